@@ -32,6 +32,7 @@ pub mod rand;
 pub mod rls;
 pub mod supervisor;
 pub mod time;
+pub mod track_geometry;
 pub mod tracks;
 
 pub use error::{Error, Result};
