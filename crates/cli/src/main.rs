@@ -7,8 +7,12 @@
 //! * `crosstrack emulate SCENARIO.toml --link PATH` — serves the emulated
 //!   robot on a pseudo-terminal linked at PATH;
 //! * `crosstrack paper [--out DIR]` — the paper's experiments, figures and a
-//!   report beside the paper's numbers.
+//!   report beside the paper's numbers;
+//! * `crosstrack calibrate INPUT... --out DIR [--format optiodom|csv]
+//!   [--robot ROBOT.toml]` — odometry calibration (`C_R`, effective gauge,
+//!   diameters) from logs.
 
+mod calibrate;
 mod emulate;
 mod output;
 mod paper;
@@ -91,6 +95,26 @@ enum Command {
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
+        /// No progress display.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Calibrate a robot's odometry from its logs (C_R, effective gauge,
+    /// wheel diameters): calibration.json, report.md and plots.
+    Calibrate {
+        /// OptiOdom set folders (`--format optiodom`; several are pooled), or
+        /// CSV run files (`--format csv`).
+        #[arg(required = true)]
+        inputs: Vec<PathBuf>,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// The log format.
+        #[arg(long, value_enum, default_value = "optiodom")]
+        format: calibrate::Format,
+        /// The robot description (TOML) for `--format csv`.
+        #[arg(long, value_name = "ROBOT.toml")]
+        robot: Option<PathBuf>,
         /// No progress display.
         #[arg(long)]
         quiet: bool,
@@ -181,6 +205,28 @@ fn main() -> ExitCode {
                 );
             })
         }
+        Command::Calibrate {
+            inputs,
+            out,
+            format,
+            robot,
+            quiet,
+        } => calibrate::calibrate_to(&inputs, format, robot.as_deref(), &out, !quiet).map(|c| {
+            println!("wrote {}", out.display());
+            let eval = c.evaluation.as_ref().map_or(String::new(), |e| {
+                format!(
+                    "  max final position error {:.2} mm (uncalibrated {:.2})  max final heading error {:.3} deg (uncalibrated {:.3})",
+                    e.max_final_position_error_mm,
+                    e.uncalibrated.max_final_position_error_mm,
+                    e.max_final_heading_error_deg,
+                    e.uncalibrated.max_final_heading_error_deg
+                )
+            });
+            println!(
+                "c_r {:.6} ± {:.6}  gauge {:.3} ± {:.3} mm  d_r {:.4} mm  d_l {:.4} mm{eval}",
+                c.c_r, c.c_r_std, c.gauge_mm, c.gauge_std_mm, c.d_r_mm, c.d_l_mm
+            );
+        }),
         Command::Paper { out, seeds, quiet } => paper::paper(
             &out,
             &paper::Options {
