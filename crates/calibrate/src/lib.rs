@@ -8,6 +8,7 @@ pub mod error;
 pub mod evaluation;
 pub mod log;
 pub mod optiodom;
+pub mod published;
 
 pub use calibration::{Calibration, Config, calibrate};
 pub use error::{Error, Result};

@@ -10,9 +10,8 @@ use std::sync::OnceLock;
 
 use crosstrack_calibrate::calibration::prepare_log;
 use crosstrack_calibrate::evaluation::{Evaluation, Odometry, evaluate};
+use crosstrack_calibrate::published::{self, Published, SETS, TABLE};
 use crosstrack_calibrate::{Calibration, Config, Error, Log, calibrate, optiodom};
-
-const SETS: [&str; 3] = ["230620202042", "230620202144", "230620202258"];
 
 fn set_dir(set: &str) -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -37,100 +36,6 @@ fn calibrated() -> &'static Vec<(Log, Calibration)> {
             .collect()
     })
 }
-
-/// A published row: parameters (m) and the four measures (mm, deg, mm, deg).
-struct Published {
-    set: &'static str,
-    method: &'static str,
-    d_r: f64,
-    d_l: f64,
-    b: f64,
-    figures: [f64; 4],
-}
-
-/// The OptiOdom article's table (`tests/data/optiodom/README.md`).
-const PUBLISHED: [Published; 10] = [
-    Published {
-        set: SETS[0],
-        method: "uncalibrated",
-        d_r: 0.084,
-        d_l: 0.084,
-        b: 0.200,
-        figures: [33.26, 3.302, 35.06, 4.660],
-    },
-    Published {
-        set: SETS[0],
-        method: "UMBmark",
-        d_r: 0.083954,
-        d_l: 0.084046,
-        b: 0.201458,
-        figures: [7.16, 0.874, 22.35, 1.760],
-    },
-    Published {
-        set: SETS[0],
-        method: "Jung & Chung",
-        d_r: 0.083990,
-        d_l: 0.084010,
-        b: 0.200409,
-        figures: [24.60, 2.355, 26.53, 3.746],
-    },
-    Published {
-        set: SETS[0],
-        method: "OptiOdom",
-        d_r: 0.083714,
-        d_l: 0.083780,
-        b: 0.200628,
-        figures: [7.16, 0.423, 19.04, 1.878],
-    },
-    Published {
-        set: SETS[1],
-        method: "UMBmark",
-        d_r: 0.083978,
-        d_l: 0.084022,
-        b: 0.201304,
-        figures: [4.64, 1.878, 22.63, 2.775],
-    },
-    Published {
-        set: SETS[1],
-        method: "Jung & Chung",
-        d_r: 0.083992,
-        d_l: 0.084008,
-        b: 0.203820,
-        figures: [46.21, 5.118, 46.21, 5.158],
-    },
-    Published {
-        set: SETS[1],
-        method: "OptiOdom",
-        d_r: 0.083632,
-        d_l: 0.083684,
-        b: 0.200638,
-        figures: [5.53, 1.685, 22.54, 2.621],
-    },
-    Published {
-        set: SETS[2],
-        method: "UMBmark",
-        d_r: 0.084968,
-        d_l: 0.085032,
-        b: 0.203768,
-        figures: [3.68, 1.136, 21.03, 2.410],
-    },
-    Published {
-        set: SETS[2],
-        method: "Jung & Chung",
-        d_r: 0.084993,
-        d_l: 0.085007,
-        b: 0.204597,
-        figures: [20.76, 2.256, 27.95, 2.841],
-    },
-    Published {
-        set: SETS[2],
-        method: "OptiOdom",
-        d_r: 0.083646,
-        d_l: 0.083701,
-        b: 0.200658,
-        figures: [5.24, 0.917, 14.57, 2.383],
-    },
-];
 
 fn figures(e: &Evaluation) -> [f64; 4] {
     [
@@ -179,7 +84,7 @@ fn the_protocol_reproduces_the_published_uncalibrated_figures() {
 /// allows, widened by the rounding of the figure itself.
 #[test]
 fn the_protocol_reproduces_the_published_methods_to_their_rounding() {
-    for p in &PUBLISHED {
+    for p in &TABLE {
         let mut lo = [f64::INFINITY; 4];
         let mut hi = [f64::NEG_INFINITY; 4];
         for corner in 0..8 {
@@ -190,7 +95,10 @@ fn the_protocol_reproduces_the_published_methods_to_their_rounding() {
                     0.5e-6
                 }
             };
-            let f = evaluate_on(p.set, &odometry_m(p.d_r + s(0), p.d_l + s(1), p.b + s(2)));
+            let f = evaluate_on(
+                p.set,
+                &odometry_m(p.d_r_m + s(0), p.d_l_m + s(1), p.b_m + s(2)),
+            );
             for k in 0..4 {
                 lo[k] = lo[k].min(f[k]);
                 hi[k] = hi[k].max(f[k]);
@@ -225,15 +133,9 @@ fn calibrate_is_near_the_best_published_and_not_dominated() {
         let set = l.source.rsplit('/').next().unwrap();
         let e = c.evaluation.as_ref().unwrap();
         let ours = [e.max_final_position_error_mm, e.max_final_heading_error_deg];
-        let rows: Vec<&Published> = PUBLISHED
-            .iter()
-            .filter(|p| p.set == set && p.method != "uncalibrated")
-            .collect();
+        let rows: Vec<&Published> = published::methods(set).collect();
         for k in 0..2 {
-            let best = rows
-                .iter()
-                .map(|p| p.figures[k])
-                .fold(f64::INFINITY, f64::min);
+            let best = published::best(set, k);
             assert!(
                 ours[k] <= 1.2 * best,
                 "{set} measure {k}: {} vs best {best}",
@@ -259,16 +161,15 @@ fn cross_validation_is_within_1_15_of_optiodom() {
     let mut ours = [0.0; 2];
     let mut theirs = [0.0; 2];
     for (i, (_, c)) in calibrated().iter().enumerate() {
-        let opti = PUBLISHED
-            .iter()
-            .find(|p| p.set == SETS[i] && p.method == "OptiOdom")
+        let opti = published::methods(SETS[i])
+            .find(|p| p.method == "OptiOdom")
             .unwrap();
         for (j, target) in SETS.iter().enumerate() {
             if i == j {
                 continue;
             }
             let a = evaluate_on(target, &c.odometry());
-            let b = evaluate_on(target, &odometry_m(opti.d_r, opti.d_l, opti.b));
+            let b = evaluate_on(target, &opti.odometry());
             for k in 0..2 {
                 ours[k] += a[k] / 6.0;
                 theirs[k] += b[k] / 6.0;
@@ -353,6 +254,7 @@ fn reported_std_matches_the_scatter_between_runs() {
     let scatter = (c.iter().map(|(_, a)| (a.c_r - mean).powi(2)).sum::<f64>() / 2.0).sqrt();
     let reported = (c.iter().map(|(_, a)| a.c_r_std.powi(2)).sum::<f64>() / 3.0).sqrt();
     let ratio = scatter / reported;
+    eprintln!("per-run scatter/std {per_run:.2}, set scatter/std {ratio:.2}");
     assert!(
         (1.0 / 1.5..=1.5).contains(&ratio),
         "set scatter/std {ratio}"
