@@ -237,7 +237,9 @@ where
     let Control::Hybrid(sup) = exec.control_mut() else {
         return Err("no supervisor".to_string());
     };
-    let calibration = match sup.fix() {
+    // The paper's procedure applies the identifier's final estimate, converged
+    // or not; the scenario's own choice is [identify] accept_unconverged.
+    let calibration = match sup.fix_unconverged() {
         Event::Fixed {
             calibration: Some(c),
             ..

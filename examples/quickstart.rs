@@ -135,12 +135,13 @@ fn describe(event: &Event) -> String {
         Event::Fixed {
             compensation,
             calibration,
+            refused,
         } => match calibration {
             Some(_) => format!(
                 "fixed C_R = {:.5}; the sonars are no longer used",
                 compensation.c_r()
             ),
-            None => "fixed without a calibration: C_R unchanged".into(),
+            None => format!("fixed without a calibration ({refused:?}): C_R unchanged"),
         },
         Event::Degraded(reason) => format!("degraded: {reason:?}"),
         Event::Resumed => "identification resumed".into(),

@@ -105,7 +105,16 @@ pub struct Estimate {
     pub at_bound: bool,
 }
 
-/// An identifier of `B_p`.
+/// An identifier of `B_p`, or of the whole track geometry.
+///
+/// The supervisor calls [`Identifier::observe_motion`] and
+/// [`Identifier::observe_heading`] every control period (the measured track
+/// distances, each new heading once) and [`Identifier::update`] every
+/// identification period. The orientation-model identifiers (MRAC, RLS) use
+/// only `update`, with the period's integral of `u` and its heading; the
+/// joint estimator of `C_R` and the gauge
+/// ([`crate::track_geometry::GeometryEstimator`]) uses every motion and
+/// every heading, and answers `update` with its current estimate.
 pub trait Identifier {
     /// One identification period.
     ///
@@ -124,6 +133,41 @@ pub trait Identifier {
 
     /// Back to the initial state of the configuration.
     fn reset(&mut self);
+
+    /// The encoder distances (mm, at the nominal diameter) the tracks
+    /// travelled in `dt`. Ignored by identifiers of the orientation model.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] or [`Error::InvalidTimeStep`] for a distance
+    /// or span the identifier refuses; it is then unchanged.
+    fn observe_motion(&mut self, distance: crate::tracks::Tracks<f32>, dt: Duration) -> Result<()> {
+        let _ = (distance, dt);
+        Ok(())
+    }
+
+    /// A heading measured at the end of the motion observed so far.
+    /// Ignored by identifiers of the orientation model (they take one
+    /// heading per identification period in [`Identifier::update`]).
+    ///
+    /// # Errors
+    /// As the identifier documents; it is then unchanged.
+    fn observe_heading(&mut self, heading: Heading) -> Result<()> {
+        let _ = heading;
+        Ok(())
+    }
+
+    /// The identified track geometry, for identifiers that estimate it
+    /// (`None` for those of `B_p` alone).
+    fn geometry(&self) -> Option<crate::track_geometry::GeometryEstimate> {
+        None
+    }
+
+    /// `true` for identifiers that learn from every motion and heading
+    /// (turns included), so that the supervisor neither re-anchors them on
+    /// turns nor needs the period's `u`.
+    fn uses_motion(&self) -> bool {
+        false
+    }
 }
 
 /// The shared validity and freeze rules.
@@ -285,6 +329,8 @@ pub enum AnyIdentifier {
     Mrac(crate::mrac::Mrac),
     /// Recursive least squares.
     Rls(crate::rls::Rls),
+    /// The joint estimator of `C_R` and the effective gauge.
+    Joint(crate::track_geometry::GeometryEstimator),
 }
 
 impl Identifier for AnyIdentifier {
@@ -292,6 +338,7 @@ impl Identifier for AnyIdentifier {
         match self {
             Self::Mrac(m) => m.update(input),
             Self::Rls(r) => r.update(input),
+            Self::Joint(j) => j.update(input),
         }
     }
 
@@ -299,6 +346,7 @@ impl Identifier for AnyIdentifier {
         match self {
             Self::Mrac(m) => m.estimate(),
             Self::Rls(r) => r.estimate(),
+            Self::Joint(j) => Identifier::estimate(j),
         }
     }
 
@@ -306,6 +354,7 @@ impl Identifier for AnyIdentifier {
         match self {
             Self::Mrac(m) => m.reanchor(),
             Self::Rls(r) => r.reanchor(),
+            Self::Joint(j) => j.reanchor(),
         }
     }
 
@@ -313,7 +362,33 @@ impl Identifier for AnyIdentifier {
         match self {
             Self::Mrac(m) => m.reset(),
             Self::Rls(r) => r.reset(),
+            Self::Joint(j) => j.reset(),
         }
+    }
+
+    fn observe_motion(&mut self, distance: crate::tracks::Tracks<f32>, dt: Duration) -> Result<()> {
+        match self {
+            Self::Joint(j) => j.observe_motion(distance, dt),
+            Self::Mrac(_) | Self::Rls(_) => Ok(()),
+        }
+    }
+
+    fn observe_heading(&mut self, heading: Heading) -> Result<()> {
+        match self {
+            Self::Joint(j) => j.observe_heading(heading),
+            Self::Mrac(_) | Self::Rls(_) => Ok(()),
+        }
+    }
+
+    fn geometry(&self) -> Option<crate::track_geometry::GeometryEstimate> {
+        match self {
+            Self::Joint(j) => Some(j.estimate()),
+            Self::Mrac(_) | Self::Rls(_) => None,
+        }
+    }
+
+    fn uses_motion(&self) -> bool {
+        matches!(self, Self::Joint(_))
     }
 }
 

@@ -190,6 +190,8 @@ impl OrientationModel {
             c_r_std,
             b_p,
             in_force,
+            gauge_mm: None,
+            gauge_std_mm: None,
         })
     }
 }
@@ -215,6 +217,12 @@ pub struct Calibration {
     pub b_p: f32,
     /// The gains that were in force while `B_p` was identified.
     pub in_force: Compensation,
+    /// The effective gauge, mm, when the identification estimated it (the
+    /// joint estimator, [`crate::track_geometry`]); `None` when only `B_p`
+    /// was identified and the nominal gauge stands.
+    pub gauge_mm: Option<f32>,
+    /// Standard deviation of `gauge_mm`, mm.
+    pub gauge_std_mm: Option<f32>,
 }
 
 impl Calibration {

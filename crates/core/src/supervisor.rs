@@ -19,14 +19,15 @@
 //! |---|---|---|---|
 //! | start | no stored calibration ([`Supervisor::identifying`]) | Identifying | — |
 //! | start | a stored calibration ([`Supervisor::fixed`]) | Fixed | — |
-//! | Identifying | identified for at least `min_identification`, the estimate has a spread, `std(C_R) ≤ c_r_tolerance`, `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
+//! | Identifying | identified for at least `min_identification`, the estimate has a spread, `std(C_R) ≤ c_r_tolerance` (and, for an identifier of the gauge, `std(gauge) ≤ gauge_rel_tolerance·gauge`), `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
 //! | Identifying | no usable heading for `degrade_after` | Degraded(NoOrientationData) | [`Event::Degraded`] |
 //! | Identifying | identifying for longer than `max_identification` | Degraded(NotConverged) | [`Event::Degraded`] |
 //! | Degraded(NoOrientationData) | a usable heading arrives | Identifying (the identifier re-anchors; its estimate is kept) | [`Event::Resumed`] |
 //! | Degraded(NotConverged) | the convergence condition becomes true | Converged | [`Event::Converged`] |
 //! | Converged | each tick: the acceptable estimate refines the calibration | Converged | — |
 //! | Converged | `refine_for` elapsed, or no usable heading for `degrade_after` (the wall ended) | Fixed with the calibration | [`Event::Fixed`] |
-//! | any but Fixed | [`Supervisor::fix`] | Fixed: the best acceptable calibration, else `C⁰` kept | [`Event::Fixed`] |
+//! | any but Fixed | [`Supervisor::fix`] | Fixed: the converged calibration, else `C⁰` kept and the [`Refusal`] said | [`Event::Fixed`] |
+//! | any but Fixed | [`Supervisor::fix_unconverged`] (the caller's override) | Fixed: the converged calibration, else the current estimate if acceptable apart from its spread, else `C⁰` | [`Event::Fixed`] |
 //! | Fixed | [`Supervisor::restart_identification`] | Identifying with `C⁰` = the gains in force | — |
 //!
 //! In Fixed the identifier is idle and headings are ignored: the robot
@@ -96,6 +97,9 @@ pub struct SupervisorConfig {
     pub max_identification: Option<Duration>,
     /// Convergence: the identifier's own `std(C_R)` at most this (dimensionless), `> 0`.
     pub c_r_tolerance: f32,
+    /// Convergence of an identifier that estimates the gauge as well: its
+    /// `std(gauge)/gauge` at most this (dimensionless), `> 0`.
+    pub gauge_rel_tolerance: f32,
     /// Plausible `C_R`; an estimate outside is never applied.
     pub c_r_range: CrRange,
     /// A reference counts as straight when `|R_L − R_R| ≤ straight_tolerance·max(|R_L|, |R_R|)`
@@ -111,7 +115,8 @@ pub struct SupervisorConfig {
 impl Default for SupervisorConfig {
     /// 30 ms / 500 ms schedule, `dt` clamped to 90 ms, headings used up to
     /// 250 ms old, degrade after 5 s without headings, converge after at
-    /// least 10 s once `std(C_R) ≤ 5e-4` with `C_R` in `[0.9, 1.1]`,
+    /// least 10 s once `std(C_R) ≤ 5e-4` (and the gauge known to 0.2 %,
+    /// when it is identified) with `C_R` in `[0.9, 1.1]`,
     /// straight within 1 %, refine for 10 s after convergence, model input
     /// from the measured speeds.
     fn default() -> Self {
@@ -124,6 +129,7 @@ impl Default for SupervisorConfig {
             min_identification: Duration::from_secs(10),
             max_identification: None,
             c_r_tolerance: 5e-4,
+            gauge_rel_tolerance: 2e-3,
             c_r_range: CrRange { min: 0.9, max: 1.1 },
             straight_tolerance: 0.01,
             refine_for: Some(Duration::from_secs(10)),
@@ -148,6 +154,7 @@ impl SupervisorConfig {
             return Err(Error::InvalidParameter("max_control_step"));
         }
         positive_param(self.c_r_tolerance, "c_r_tolerance")?;
+        positive_param(self.gauge_rel_tolerance, "gauge_rel_tolerance")?;
         let r = self.c_r_range;
         if !(r.min.is_finite() && r.max.is_finite() && r.min > 0.0 && r.min < r.max) {
             return Err(Error::InvalidParameter("c_r_range"));
@@ -155,6 +162,18 @@ impl SupervisorConfig {
         non_negative_param(self.straight_tolerance, "straight_tolerance")?;
         Ok(())
     }
+}
+
+/// Why [`Supervisor::fix`] kept the gains in force.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Refusal {
+    /// An acceptable estimate exists but never met the convergence
+    /// condition ([`Supervisor::fix_unconverged`] applies it).
+    NotConverged,
+    /// Nothing plausible was identified (no estimate, outside `c_r_range`,
+    /// or at the identifier's projection bound).
+    NothingAcceptable,
 }
 
 /// Why identification is degraded.
@@ -194,6 +213,8 @@ pub enum Event {
         compensation: Compensation,
         /// The identification behind them, if any.
         calibration: Option<Calibration>,
+        /// Why no identification was applied, when none was.
+        refused: Option<Refusal>,
     },
     /// Identification degraded.
     Degraded(DegradedReason),
@@ -258,6 +279,8 @@ pub struct Supervisor<I> {
     last_reference: Option<Tracks<f32>>,
     u_integral: f32,
     interval_straight: bool,
+    last_fed_heading: Option<Instant>,
+    refusal: Option<Refusal>,
 }
 
 impl<I: Identifier> Supervisor<I> {
@@ -290,6 +313,8 @@ impl<I: Identifier> Supervisor<I> {
             last_reference: None,
             u_integral: 0.0,
             interval_straight: true,
+            last_fed_heading: None,
+            refusal: None,
         })
     }
 
@@ -393,11 +418,18 @@ impl<I: Identifier> Supervisor<I> {
             self.u_integral += u * measured_dt.as_secs_f32();
             self.interval_straight &= self.is_straight(r);
         }
+        let previous_step = self.last_step;
         self.last_step = Some(input.now);
         self.last_reference = Some(coupling.reference_mm_s);
         let heading = input.heading.filter(|h| self.is_usable(h, input.now));
         if let Some(h) = heading {
             self.last_usable_heading = Some(self.last_usable_heading.map_or(h.at, |t| t.max(h.at)));
+        }
+        if self.mode != Mode::Fixed
+            && self.identifier.uses_motion()
+            && let Some(prev) = previous_step
+        {
+            self.observe(prev, measured_dt, input.measured, heading);
         }
 
         let mut identification = None;
@@ -425,15 +457,40 @@ impl<I: Identifier> Supervisor<I> {
         })
     }
 
-    /// Ends identification now: applies the best acceptable calibration (the
-    /// converged one, else the current estimate if acceptable apart from its
-    /// spread), or keeps `C⁰`. Returns the [`Event::Fixed`] that says which.
-    /// In Fixed already, changes nothing and returns the same kind of event.
+    /// Ends identification now: applies the converged calibration, or keeps
+    /// `C⁰` and says why ([`Refusal`]): an estimate that never met the
+    /// convergence condition is not applied. Returns the [`Event::Fixed`]
+    /// that says which. In Fixed already, changes nothing and returns the
+    /// same kind of event.
     pub fn fix(&mut self) -> Event {
+        self.fix_with(false)
+    }
+
+    /// As [`Supervisor::fix`], but when nothing converged, applies the
+    /// current estimate if it is acceptable apart from its spread: the
+    /// caller's explicit override, for an estimate it has judged itself.
+    pub fn fix_unconverged(&mut self) -> Event {
+        self.fix_with(true)
+    }
+
+    fn fix_with(&mut self, override_convergence: bool) -> Event {
         if self.mode != Mode::Fixed {
-            let estimate = self.identifier.estimate();
-            if self.calibration.is_none() && estimate.updates > 0 {
-                self.calibration = self.acceptable(&estimate);
+            self.refusal = None;
+            if self.calibration.is_none() {
+                let estimate = self.identifier.estimate();
+                let acceptable = (estimate.updates > 0)
+                    .then(|| self.acceptable(&estimate))
+                    .flatten();
+                if override_convergence {
+                    self.calibration = acceptable;
+                }
+                if self.calibration.is_none() {
+                    self.refusal = Some(if acceptable.is_some() {
+                        Refusal::NotConverged
+                    } else {
+                        Refusal::NothingAcceptable
+                    });
+                }
             }
             if let Some(c) = self.calibration {
                 self.coupling.set_compensation(c.compensation);
@@ -443,7 +500,38 @@ impl<I: Identifier> Supervisor<I> {
         Event::Fixed {
             compensation: self.coupling.compensation(),
             calibration: self.calibration,
+            refused: self.refusal,
         }
+    }
+
+    /// Feeds a motion-using identifier one control period: the measured
+    /// distances, split at the instant of a new heading so that the heading
+    /// meets the motion up to when it was measured. A heading older than
+    /// the previous step is used at its start. Identifier errors lose that
+    /// period's data, never control.
+    fn observe(
+        &mut self,
+        previous: Instant,
+        span: Duration,
+        measured: Tracks<f32>,
+        heading: Option<TimedHeading>,
+    ) {
+        let secs = span.as_secs_f32();
+        let new = heading.filter(|h| self.last_fed_heading.is_none_or(|t| h.at > t));
+        let Some(h) = new else {
+            let _ = self.identifier.observe_motion(measured.scale(secs), span);
+            return;
+        };
+        let before = h.at.saturating_duration_since(previous).min(span);
+        let after = span.saturating_sub(before);
+        let _ = self
+            .identifier
+            .observe_motion(measured.scale(before.as_secs_f32()), before);
+        let _ = self.identifier.observe_heading(h.heading);
+        let _ = self
+            .identifier
+            .observe_motion(measured.scale(after.as_secs_f32()), after);
+        self.last_fed_heading = Some(h.at);
     }
 
     /// Starts a new identification from Fixed (or restarts one), with the
@@ -458,6 +546,8 @@ impl<I: Identifier> Supervisor<I> {
         self.identifying_since = None;
         self.converged_at = None;
         self.last_usable_heading = None;
+        self.last_fed_heading = None;
+        self.refusal = None;
     }
 
     fn start_identification(&mut self, now: Instant) {
@@ -490,7 +580,7 @@ impl<I: Identifier> Supervisor<I> {
         } else {
             0.0
         };
-        let heading = if self.interval_straight {
+        let heading = if self.interval_straight || self.identifier.uses_motion() {
             heading
         } else {
             self.identifier.reanchor();
@@ -558,12 +648,29 @@ impl<I: Identifier> Supervisor<I> {
         Some(Event::Degraded(reason))
     }
 
-    /// The calibration an estimate implies, if it is plausible.
+    /// The calibration an estimate implies, if it is plausible: from the
+    /// identified geometry when the identifier has one (its `C_R` is the
+    /// radius ratio whatever the gains in force), else from `B_p` through
+    /// the orientation model and the gains in force.
     fn acceptable(&self, estimate: &Estimate) -> Option<Calibration> {
-        let c = self
-            .model
-            .calibrate(estimate.b_p, estimate.b_p_std, self.in_force)
-            .ok()?;
+        let c = match self.identifier.geometry() {
+            Some(g) => {
+                let c_l = self.in_force.c_l();
+                Calibration {
+                    compensation: Compensation::new(c_l, c_l * g.geometry.c_r).ok()?,
+                    rho: 1.0 / g.geometry.c_r,
+                    c_r_std: Some(c_l * g.c_r_std),
+                    b_p: g.gains.h,
+                    in_force: self.in_force,
+                    gauge_mm: Some(g.geometry.gauge_mm),
+                    gauge_std_mm: Some(g.gauge_std_mm),
+                }
+            }
+            None => self
+                .model
+                .calibrate(estimate.b_p, estimate.b_p_std, self.in_force)
+                .ok()?,
+        };
         let r = self.config.c_r_range;
         let inside = c.c_r() > r.min && c.c_r() < r.max;
         (inside && !estimate.at_bound).then_some(c)
@@ -575,6 +682,11 @@ impl<I: Identifier> Supervisor<I> {
             .is_some_and(|t| now.saturating_duration_since(t) >= self.config.min_identification);
         let c = self.acceptable(estimate)?;
         let tight = c.c_r_std.is_some_and(|s| s <= self.config.c_r_tolerance);
-        (long_enough && tight).then_some(c)
+        let gauge_tight = match (c.gauge_mm, c.gauge_std_mm) {
+            (Some(g), Some(s)) => s <= self.config.gauge_rel_tolerance * g,
+            (None, _) => true,
+            (Some(_), None) => false,
+        };
+        (long_enough && tight && gauge_tight).then_some(c)
     }
 }

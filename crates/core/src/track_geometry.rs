@@ -110,7 +110,7 @@
 //! ```
 
 use crate::error::{Error, Result};
-use crate::identifier::Heading;
+use crate::identifier::{Estimate, Freeze, Heading, Identifier, IdentifierInput, Status};
 use crate::num::{bounded_input, non_negative_param, positive_param, wrap_angle};
 use crate::time::Duration;
 use crate::tracks::Tracks;
@@ -446,6 +446,7 @@ pub struct GeometryEstimator {
     glitches: u32,
     invalid: u32,
     nis_sum: f32,
+    last: Option<Measurement>,
 }
 
 /// A variance standing for "unknown" (rad²).
@@ -472,6 +473,7 @@ impl GeometryEstimator {
             glitches: 0,
             invalid: 0,
             nis_sum: 0.0,
+            last: None,
         })
     }
 
@@ -694,6 +696,14 @@ impl GeometryEstimator {
         ]);
     }
 
+    /// [`GeometryEstimator::measure`], remembering what it did for
+    /// [`Identifier::estimate`]'s status.
+    fn measure_noted(&mut self, heading: Heading) -> Result<Measurement> {
+        let m = self.measure(heading)?;
+        self.last = Some(m);
+        Ok(m)
+    }
+
     fn is_finite(&self) -> bool {
         self.theta.is_finite()
             && self.gains.g.is_finite()
@@ -721,6 +731,63 @@ fn positive(p: [f32; 6]) -> [f32; 6] {
         c(gh, -lim(gg, hh), lim(gg, hh)),
         hh,
     ]
+}
+
+/// The joint estimator behind the supervisor's [`Identifier`] interface: it
+/// learns from [`Identifier::observe_motion`] and
+/// [`Identifier::observe_heading`] (every control period, every heading);
+/// [`Identifier::update`] only reports. Its [`Estimate`] speaks of the drift
+/// gain `h` (the analogue of `B_p`: on a straight line with `C_R = 1` in
+/// force, `θ̇ = h·(v_L + v_R)/b_n` as `θ̇ = B_p·u`); the geometry is in
+/// [`Identifier::geometry`].
+impl Identifier for GeometryEstimator {
+    fn update(&mut self, _input: &IdentifierInput) -> Result<Estimate> {
+        Ok(Identifier::estimate(self))
+    }
+
+    fn estimate(&self) -> Estimate {
+        let e = GeometryEstimator::estimate(self);
+        let [_, _, var_h] = e.gains_covariance;
+        let status = match self.last {
+            Some(Measurement::Updated { .. }) => Status::Adapted,
+            Some(Measurement::Anchored) => Status::Anchored,
+            Some(Measurement::Rejected(Rejection::Reanchored)) => Status::Frozen(Freeze::Gap),
+            Some(Measurement::Rejected(_)) => Status::Frozen(Freeze::InvalidMeasurement),
+            None => Status::Frozen(Freeze::NoMeasurement),
+        };
+        Estimate {
+            b_p: e.gains.h,
+            b_p_instant: e.gains.h,
+            b_p_std: Some(libm::sqrtf(var_h.max(0.0))),
+            updates: e.updates,
+            status,
+            at_bound: false,
+        }
+    }
+
+    fn reanchor(&mut self) {
+        GeometryEstimator::reanchor(self);
+    }
+
+    fn reset(&mut self) {
+        GeometryEstimator::reset(self);
+    }
+
+    fn observe_motion(&mut self, distance: Tracks<f32>, dt: Duration) -> Result<()> {
+        self.advance(distance, dt)
+    }
+
+    fn observe_heading(&mut self, heading: Heading) -> Result<()> {
+        self.measure_noted(heading).map(|_| ())
+    }
+
+    fn geometry(&self) -> Option<GeometryEstimate> {
+        Some(GeometryEstimator::estimate(self))
+    }
+
+    fn uses_motion(&self) -> bool {
+        true
+    }
 }
 
 #[cfg(test)]

@@ -660,7 +660,9 @@ pub(crate) fn identification_phase<S: Stack>(
         ));
     };
     let updates = crosstrack_core::identifier::Identifier::estimate(sup.identifier()).updates;
-    let calibration = match sup.fix() {
+    // The paper's procedure applies the identifier's final estimate, converged
+    // or not; the scenario's own choice is [identify] accept_unconverged.
+    let calibration = match sup.fix_unconverged() {
         Event::Fixed { calibration, .. } => calibration,
         _ => None,
     };

@@ -387,7 +387,9 @@ fn identification_phase(
         return Err(Failure::Mismatch("identification without a supervisor"));
     };
     let updates = sup.identifier().estimate().updates;
-    let calibration = match sup.fix() {
+    // The paper's procedure applies the identifier's final estimate, converged
+    // or not; the scenario's own choice is [identify] accept_unconverged.
+    let calibration = match sup.fix_unconverged() {
         Event::Fixed { calibration, .. } => calibration,
         _ => None,
     };

@@ -1,7 +1,7 @@
 //! The hybrid supervisor, row by row through its transition table, on the
 //! test robot in virtual time.
 
-use crate::common::TestRobot;
+use crate::common::{NOMINAL_R_MM, TestRobot};
 use crosstrack_core::Error;
 use crosstrack_core::cross_coupling::{Compensation, CrossCoupledPi, CrossCouplingConfig};
 use crosstrack_core::identifier::{Bounds, Heading, Identifier};
@@ -10,7 +10,7 @@ use crosstrack_core::orientation_model::OrientationModel;
 use crosstrack_core::rand::Rng;
 use crosstrack_core::rls::{Rls, RlsConfig};
 use crosstrack_core::supervisor::{
-    CrRange, DegradedReason, Event, Mode, Supervisor, SupervisorConfig, SupervisorInput,
+    CrRange, DegradedReason, Event, Mode, Refusal, Supervisor, SupervisorConfig, SupervisorInput,
     SupervisorStep, TimedHeading,
 };
 use crosstrack_core::time::{Duration, Instant};
@@ -152,6 +152,7 @@ fn identifies_converges_fixes_and_removes_the_drift() {
     let Event::Fixed {
         compensation,
         calibration,
+        refused: None,
     } = fixed
     else {
         panic!("{:?}", h.events)
@@ -187,6 +188,7 @@ fn mrac_identification_run_then_fix() {
     let Event::Fixed {
         compensation,
         calibration,
+        refused: None,
     } = h.sup.fix()
     else {
         panic!()
@@ -270,7 +272,8 @@ fn fix_without_an_estimate_keeps_the_gains() {
         h.sup.fix(),
         Event::Fixed {
             compensation: Compensation::UNITY,
-            calibration: None
+            calibration: None,
+            refused: Some(Refusal::NothingAcceptable),
         }
     );
     assert_eq!(h.sup.mode(), Mode::Fixed);
@@ -568,9 +571,10 @@ fn configuration_is_validated_field_by_field() {
 }
 
 /// `fix()` before convergence (here after 6 s, under `min_identification`)
-/// applies the current estimate when it is acceptable apart from its spread.
+/// refuses the estimate, naming why; the explicit override applies it when
+/// it is acceptable apart from its spread.
 #[test]
-fn fix_before_convergence_applies_the_current_estimate() {
+fn fix_before_convergence_refuses_and_the_override_applies_the_estimate() {
     let mut h = Harness::new(
         1.0 / 1.003,
         Rls::new(RlsConfig::default()).unwrap(),
@@ -578,10 +582,20 @@ fn fix_before_convergence_applies_the_current_estimate() {
     );
     h.identification_run(6.0);
     assert_eq!(h.sup.mode(), Mode::Identifying);
+    let mut refusing = h.sup.clone();
+    assert_eq!(
+        refusing.fix(),
+        Event::Fixed {
+            compensation: Compensation::UNITY,
+            calibration: None,
+            refused: Some(Refusal::NotConverged),
+        }
+    );
     let Event::Fixed {
         compensation,
         calibration: Some(c),
-    } = h.sup.fix()
+        refused: None,
+    } = h.sup.fix_unconverged()
     else {
         panic!("an acceptable estimate after 6 s")
     };
@@ -625,7 +639,8 @@ fn implausible_estimates_are_never_applied() {
             h.sup.fix(),
             Event::Fixed {
                 compensation: Compensation::UNITY,
-                calibration: None
+                calibration: None,
+                refused: Some(Refusal::NothingAcceptable),
             },
             "{c_r}"
         );
@@ -716,4 +731,104 @@ fn an_implausible_fresh_heading_is_not_used() {
             "{heading:?}"
         );
     }
+}
+
+/// The paper's identification run with a weave on top: the tracks at
+/// `20 ± 8·sin(2πt/16)` mm/s about the paper's common speed, so that the
+/// heading swings by about ±3° and the gauge is excited as well as `C_R`.
+fn weave(h: &mut Harness<impl Identifier>, seconds: f64) {
+    let end = h.now_us + (seconds * 1e6) as u64;
+    while h.now_us < end {
+        let t = h.secs();
+        let v = 20.0 + 5.0 * (std::f64::consts::PI * t / 8.0).sin();
+        let w = 8.0 * (std::f64::consts::TAU * t / 16.0).sin();
+        h.tick(Tracks::new((v - w) as f32, (v + w) as f32));
+    }
+}
+
+/// A skid-steer robot whose effective gauge is 1.3 times the nominal 600 mm
+/// that the controller is told: the joint estimator, fed every heading and
+/// every motion of a weave, converges on both `C_R` and the gauge within
+/// three of its standard deviations, and the applied `C_R` removes the
+/// drift; the RLS of `B_p` (which needs the gauge) on the same data is short
+/// by the gauge's factor, as math.md says.
+#[test]
+fn the_joint_estimator_identifies_c_r_and_the_effective_gauge() {
+    use crosstrack_core::identifier::AnyIdentifier;
+    use crosstrack_core::track_geometry::{EstimatorConfig, GeometryEstimator};
+    let rho = 1.0 / 1.003;
+    let chi = 1.3;
+    let cfg = SupervisorConfig {
+        refine_for: None,
+        ..SupervisorConfig::default()
+    };
+    let joint = AnyIdentifier::Joint(GeometryEstimator::new(EstimatorConfig::new(600.0)).unwrap());
+    let mut h = Harness::new(rho, joint, cfg);
+    h.robot.gauge_mm *= chi;
+    weave(&mut h, 60.0);
+    assert_eq!(h.sup.mode(), Mode::Converged, "{:?}", h.events);
+    let Event::Fixed {
+        calibration: Some(c),
+        refused: None,
+        ..
+    } = h.sup.fix()
+    else {
+        panic!("{:?}", h.events)
+    };
+    // The truth: C_R = r_R/r_L, gauge 780 mm on the nominal-radius scale.
+    let r = h.robot.radius_mm;
+    let true_c_r = r[1] / r[0];
+    let true_gauge = 780.0 * f64::from(NOMINAL_R_MM) / (0.5 * (r[0] + r[1]));
+    let (c_r, c_std) = (f64::from(c.c_r()), f64::from(c.c_r_std.unwrap()));
+    let (gauge, g_std) = (
+        f64::from(c.gauge_mm.unwrap()),
+        f64::from(c.gauge_std_mm.unwrap()),
+    );
+    eprintln!(
+        "joint: C_R {c_r} ± {c_std} (truth {true_c_r}), gauge {gauge} ± {g_std} (truth {true_gauge})"
+    );
+    assert!(
+        (c_r - true_c_r).abs() < 3.0 * c_std,
+        "C_R {c_r} ± {c_std} vs {true_c_r}"
+    );
+    assert!(c_std < 5e-4);
+    assert!(
+        (gauge - true_gauge).abs() < 3.0 * g_std,
+        "gauge {gauge} ± {g_std} vs {true_gauge}"
+    );
+    h.sonar_on = false;
+    let residual = h.drift(100.0, 20.0);
+    let mut probe = Harness::new(
+        rho,
+        Rls::new(RlsConfig::default()).unwrap(),
+        SupervisorConfig::default(),
+    );
+    probe.robot.gauge_mm *= chi;
+    let uncompensated = probe.drift(100.0, 20.0);
+    assert!(
+        residual.abs() < 0.25 * uncompensated.abs(),
+        "{residual} vs {uncompensated}"
+    );
+
+    // The RLS of B_p on the paper's straight run, with the nominal gauge.
+    let mut rls = Harness::new(
+        rho,
+        Rls::new(RlsConfig::default()).unwrap(),
+        SupervisorConfig {
+            refine_for: None,
+            ..SupervisorConfig::default()
+        },
+    );
+    rls.robot.gauge_mm *= chi;
+    rls.identification_run(120.0);
+    let Event::Fixed {
+        calibration: Some(b),
+        ..
+    } = rls.sup.fix_unconverged()
+    else {
+        panic!()
+    };
+    let short = (f64::from(b.c_r()) - 1.0) / (true_c_r - 1.0);
+    assert!((short - 1.0 / chi).abs() < 0.1, "(C_R − 1) ratio {short}");
+    assert!((f64::from(b.c_r()) - true_c_r).abs() > 3.0 * f64::from(b.c_r_std.unwrap()));
 }
