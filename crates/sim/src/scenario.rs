@@ -37,6 +37,7 @@
 
 use std::fmt;
 use std::string::{String, ToString};
+use std::vec::Vec;
 
 use crosstrack_core::cross_coupling::CrossCouplingConfig;
 use crosstrack_core::independent::IndependentConfig;
@@ -48,8 +49,8 @@ use crosstrack_core::tracks::Tracks;
 use serde::{Deserialize, Serialize};
 
 use crate::plant::{
-    DriveInput, DriveParams, LoadConfig, Mounting, PlantConfig, SonarConfig, Terrain, WallSide,
-    range_noise_for_heading,
+    DriveInput, DriveParams, Kink, LoadConfig, Mounting, OppositeWall, PlantConfig, SonarConfig,
+    Terrain, WallShape, WallSide, range_noise_for_heading, speed_of_sound_mm_s,
 };
 
 /// A scenario file.
@@ -288,6 +289,91 @@ pub struct SonarSection {
     pub dropout: f32,
     /// Probability of a spurious echo.
     pub spurious: f32,
+    /// Signed radius of curvature of the wall, mm. Absent or 0 (the
+    /// default): straight. Positive: the wall bends away from the robot
+    /// (its centre of curvature lies beyond it: a convex wall, the outside
+    /// of a round pillar); negative: it bends towards the robot (the inside
+    /// of a round room). Otherwise `|R| >= 1000`. The wall is tangent to the
+    /// robot's start line at the start; over a chord `L` its sag is
+    /// `L²/(8|R|)` (0.9 mm over 1.3 m at `|R| = 235 m`).
+    pub wall_radius_mm: f32,
+    /// Corners of a piecewise-straight wall, as `[x_mm, angle_deg]` pairs:
+    /// at `x_mm` along the wall (from the start, ascending) it turns by
+    /// `angle_deg`, positive away from the robot; each turn and the wall's
+    /// direction after it within ±45°, at most 4 corners. Default: none.
+    pub wall_kinks: Vec<[f32; 2]>,
+    /// Amplitude of a sinusoidal waviness of the wall, mm, `A` in
+    /// `A·sin(2π·x/λ)`. Default 0 (none).
+    pub wall_wave_amplitude_mm: f32,
+    /// Wavelength `λ` of the waviness, mm. Default 2000.
+    pub wall_wave_length_mm: f32,
+    /// RMS roughness of the wall, mm: a random profile with a Gaussian
+    /// correlation, drawn from the scenario's `seed` (every run meets the
+    /// same wall). Default 0 (smooth).
+    pub wall_roughness_mm: f32,
+    /// Correlation length of the roughness, mm. Default 200.
+    pub wall_roughness_length_mm: f32,
+    /// A second wall on the robot's other side, making a corridor
+    /// (`[sonar.opposite_wall]`). Default: none.
+    pub opposite_wall: Option<OppositeWallSection>,
+    /// Air temperature, °C. The sensors convert time of flight with the
+    /// speed of sound at 20 °C, so their ranges are scaled by
+    /// `√(293.15/(273.15 + T))` (−0.17 % per °C above 20). Default 20 (no
+    /// error).
+    pub temperature_c: f32,
+    /// The front sensor's mounting error, degrees: its beam is turned this
+    /// much towards the robot's front from the body normal. Smaller in
+    /// magnitude than `beam_half_angle_deg`. Default 0.
+    pub front_mounting_angle_deg: f32,
+    /// The rear sensor's mounting error, degrees (as
+    /// `front_mounting_angle_deg`). Default 0.
+    pub rear_mounting_angle_deg: f32,
+    /// Incidence angle (beam to wall normal) from which echoes start to be
+    /// lost to specular reflection, degrees, at most `beam_half_angle_deg`:
+    /// the probability of losing an echo rises linearly from 0 here to 1 at
+    /// `beam_half_angle_deg`. Default: absent (a sharp cut at
+    /// `beam_half_angle_deg`).
+    pub specular_onset_deg: Option<f32>,
+}
+
+/// `[sonar.opposite_wall]`: the corridor's other wall, on the side of the
+/// robot opposite to `sonar.wall_side`. Its shape keys mean what the
+/// `sonar.wall_*` keys mean for the first wall, in its own frame (a positive
+/// radius or corner bends it away from the robot).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OppositeWallSection {
+    /// Distance from where the sensor faces would be on that side (the
+    /// mounting mirrored) to the wall at the start, mm. Default 700.
+    pub distance_mm: f32,
+    /// Signed radius of curvature, mm (0: straight). Default 0.
+    pub radius_mm: f32,
+    /// Corners, `[x_mm, angle_deg]` pairs. Default: none.
+    pub kinks: Vec<[f32; 2]>,
+    /// Waviness amplitude, mm. Default 0.
+    pub wave_amplitude_mm: f32,
+    /// Waviness wavelength, mm. Default 2000.
+    pub wave_length_mm: f32,
+    /// RMS roughness, mm (drawn from the scenario's `seed`, independently
+    /// of the first wall's). Default 0.
+    pub roughness_mm: f32,
+    /// Correlation length of the roughness, mm. Default 200.
+    pub roughness_length_mm: f32,
+}
+
+impl Default for OppositeWallSection {
+    fn default() -> Self {
+        let w = WallShape::STRAIGHT;
+        Self {
+            distance_mm: SonarConfig::default().wall_distance_mm,
+            radius_mm: w.radius_mm,
+            kinks: Vec::new(),
+            wave_amplitude_mm: w.wave_amplitude_mm,
+            wave_length_mm: w.wave_length_mm,
+            roughness_mm: w.roughness_mm,
+            roughness_length_mm: w.roughness_length_mm,
+        }
+    }
 }
 
 impl Default for SonarSection {
@@ -306,6 +392,17 @@ impl Default for SonarSection {
             beam_half_angle_deg: s.beam_half_angle_rad.to_degrees(),
             dropout: s.dropout,
             spurious: s.spurious,
+            wall_radius_mm: s.wall.radius_mm,
+            wall_kinks: Vec::new(),
+            wall_wave_amplitude_mm: s.wall.wave_amplitude_mm,
+            wall_wave_length_mm: s.wall.wave_length_mm,
+            wall_roughness_mm: s.wall.roughness_mm,
+            wall_roughness_length_mm: s.wall.roughness_length_mm,
+            opposite_wall: None,
+            temperature_c: 20.0,
+            front_mounting_angle_deg: s.front_offset_rad.to_degrees(),
+            rear_mounting_angle_deg: s.rear_offset_rad.to_degrees(),
+            specular_onset_deg: None,
         }
     }
 }
@@ -552,7 +649,147 @@ fn seconds(key: &'static str, s: f32) -> Result<Duration, ScenarioError> {
     millis(key, s * 1000.0)
 }
 
+/// A mounting error in degrees as radians, smaller in magnitude than the
+/// beam half-angle `beam_deg`.
+fn mounting_angle(key: &'static str, deg: f32, beam_deg: f32) -> Result<f32, ScenarioError> {
+    if deg.is_finite() && deg.abs() < beam_deg {
+        Ok(deg.to_radians())
+    } else {
+        Err(invalid(
+            key,
+            format!("must be within ±sonar.beam_half_angle_deg = {beam_deg} (got {deg})"),
+        ))
+    }
+}
+
+/// The keys of one wall's shape, for error messages.
+struct WallKeys {
+    radius_mm: &'static str,
+    kinks: &'static str,
+    wave_amplitude_mm: &'static str,
+    wave_length_mm: &'static str,
+    roughness_mm: &'static str,
+    roughness_length_mm: &'static str,
+}
+
+/// One wall's shape keys, as written in the file.
+struct WallKeyValues<'a> {
+    radius_mm: f32,
+    kinks: &'a [[f32; 2]],
+    wave_amplitude_mm: f32,
+    wave_length_mm: f32,
+    roughness_mm: f32,
+    roughness_length_mm: f32,
+}
+
+impl WallKeyValues<'_> {
+    /// The shape, its roughness drawn from `seed`.
+    fn shape(&self, keys: &WallKeys, seed: u64) -> Result<WallShape, ScenarioError> {
+        let mut kinks = [None; crate::plant::wall::MAX_KINKS];
+        if self.kinks.len() > kinks.len() {
+            return Err(invalid(
+                keys.kinks,
+                format!("at most {} corners (got {})", kinks.len(), self.kinks.len()),
+            ));
+        }
+        for (slot, &[at_mm, angle_deg]) in kinks.iter_mut().zip(self.kinks) {
+            *slot = Some(Kink {
+                at_mm,
+                angle_rad: angle_deg.to_radians(),
+            });
+        }
+        let shape = WallShape {
+            radius_mm: self.radius_mm,
+            kinks,
+            wave_amplitude_mm: self.wave_amplitude_mm,
+            wave_length_mm: self.wave_length_mm,
+            roughness_mm: self.roughness_mm,
+            roughness_length_mm: self.roughness_length_mm,
+            roughness_seed: seed,
+        };
+        shape.validate().map_err(|field| {
+            let (key, rule) = match field {
+                "radius_mm" => (keys.radius_mm, "0 (straight) or at least 1000 in magnitude"),
+                "kinks" => (
+                    keys.kinks,
+                    "finite [x_mm, angle_deg] pairs, x ascending, each turn and the direction after it within ±45°",
+                ),
+                "wave_amplitude_mm" => (keys.wave_amplitude_mm, "zero or positive"),
+                "wave_length_mm" => (keys.wave_length_mm, "positive"),
+                "roughness_mm" => (keys.roughness_mm, "zero or positive"),
+                _ => (keys.roughness_length_mm, "positive"),
+            };
+            invalid(key, format!("must be {rule}"))
+        })?;
+        Ok(shape)
+    }
+}
+
+/// Seed streams of the walls' roughness (the scenario's seed mixed with these).
+const ROUGH_NEAR: u64 = 0x5741_4C4C_0001;
+const ROUGH_OPPOSITE: u64 = 0x5741_4C4C_0002;
+
 impl Scenario {
+    /// The shape of the wall on `sonar.wall_side`.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the bad `sonar.wall_*` key.
+    pub fn wall_shape(&self) -> Result<WallShape, ScenarioError> {
+        let s = &self.sonar;
+        WallKeyValues {
+            radius_mm: s.wall_radius_mm,
+            kinks: &s.wall_kinks,
+            wave_amplitude_mm: s.wall_wave_amplitude_mm,
+            wave_length_mm: s.wall_wave_length_mm,
+            roughness_mm: s.wall_roughness_mm,
+            roughness_length_mm: s.wall_roughness_length_mm,
+        }
+        .shape(
+            &WallKeys {
+                radius_mm: "sonar.wall_radius_mm",
+                kinks: "sonar.wall_kinks",
+                wave_amplitude_mm: "sonar.wall_wave_amplitude_mm",
+                wave_length_mm: "sonar.wall_wave_length_mm",
+                roughness_mm: "sonar.wall_roughness_mm",
+                roughness_length_mm: "sonar.wall_roughness_length_mm",
+            },
+            self.seed ^ ROUGH_NEAR,
+        )
+    }
+
+    /// The corridor's other wall, if any.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the bad `sonar.opposite_wall` key.
+    pub fn opposite_wall(&self) -> Result<Option<OppositeWall>, ScenarioError> {
+        let Some(w) = &self.sonar.opposite_wall else {
+            return Ok(None);
+        };
+        let shape = WallKeyValues {
+            radius_mm: w.radius_mm,
+            kinks: &w.kinks,
+            wave_amplitude_mm: w.wave_amplitude_mm,
+            wave_length_mm: w.wave_length_mm,
+            roughness_mm: w.roughness_mm,
+            roughness_length_mm: w.roughness_length_mm,
+        }
+        .shape(
+            &WallKeys {
+                radius_mm: "sonar.opposite_wall.radius_mm",
+                kinks: "sonar.opposite_wall.kinks",
+                wave_amplitude_mm: "sonar.opposite_wall.wave_amplitude_mm",
+                wave_length_mm: "sonar.opposite_wall.wave_length_mm",
+                roughness_mm: "sonar.opposite_wall.roughness_mm",
+                roughness_length_mm: "sonar.opposite_wall.roughness_length_mm",
+            },
+            self.seed ^ ROUGH_OPPOSITE,
+        )?;
+        Ok(Some(OppositeWall {
+            distance_mm: positive("sonar.opposite_wall.distance_mm", w.distance_mm)?,
+            shape,
+        }))
+    }
+
     /// Parses and validates a scenario file.
     ///
     /// # Errors
@@ -866,7 +1103,34 @@ impl Scenario {
                 beam_half_angle_rad: beam.to_radians(),
                 dropout: probability("sonar.dropout", s.dropout)?,
                 spurious: probability("sonar.spurious", s.spurious)?,
-                speed_of_sound_mm_s: SonarConfig::default().speed_of_sound_mm_s,
+                wall: self.wall_shape()?,
+                opposite_wall: self.opposite_wall()?,
+                specular_onset_rad: s
+                    .specular_onset_deg
+                    .map(|onset| {
+                        if onset.is_finite() && onset >= 0.0 && onset <= beam {
+                            Ok(onset.to_radians())
+                        } else {
+                            Err(invalid(
+                                "sonar.specular_onset_deg",
+                                format!("must be in [0, sonar.beam_half_angle_deg = {beam}] (got {onset})"),
+                            ))
+                        }
+                    })
+                    .transpose()?,
+                front_offset_rad: mounting_angle("sonar.front_mounting_angle_deg", s.front_mounting_angle_deg, beam)?,
+                rear_offset_rad: mounting_angle("sonar.rear_mounting_angle_deg", s.rear_mounting_angle_deg, beam)?,
+                speed_of_sound_mm_s: {
+                    let c = speed_of_sound_mm_s(finite("sonar.temperature_c", s.temperature_c)?);
+                    if !(c.is_finite() && c > 0.0) {
+                        return Err(invalid(
+                            "sonar.temperature_c",
+                            format!("must be above absolute zero, -273.15 (got {})", s.temperature_c),
+                        ));
+                    }
+                    c
+                },
+                assumed_speed_of_sound_mm_s: SonarConfig::default().assumed_speed_of_sound_mm_s,
             },
             physics_step: step,
         };
@@ -1061,6 +1325,34 @@ runs = 10
     }
 
     #[test]
+    fn walls_and_sonar_errors_round_trip() {
+        let text = r#"
+[sonar]
+wall_radius_mm = -235000.0
+wall_kinks = [[500.0, 0.5], [1500.0, -0.5]]
+wall_wave_amplitude_mm = 0.5
+wall_roughness_mm = 0.3
+temperature_c = 30.0
+front_mounting_angle_deg = 1.0
+specular_onset_deg = 8.0
+[sonar.opposite_wall]
+distance_mm = 900.0
+radius_mm = 235000.0
+"#;
+        let s = Scenario::from_toml(text).unwrap();
+        assert_eq!(Scenario::from_toml(&s.to_toml().unwrap()).unwrap(), s);
+        let c = s.plant_config().unwrap().sonar;
+        assert!((c.wall.radius_mm + 235_000.0).abs() < f32::EPSILON);
+        assert!(c.wall.kinks[1].is_some() && c.wall.kinks[2].is_none());
+        assert!((c.range_scale() - (293.15_f32 / 303.15).sqrt()).abs() < 1e-6);
+        assert!((c.specular_onset_rad.unwrap() - 8.0_f32.to_radians()).abs() < 1e-7);
+        let far = c.opposite_wall.unwrap();
+        assert!((far.distance_mm - 900.0).abs() < f32::EPSILON);
+        // The walls are the scenario's: the roughness follows its seed.
+        assert_ne!(c.wall.roughness_seed, far.shape.roughness_seed);
+    }
+
+    #[test]
     fn every_error_names_its_key() {
         for (text, key) in [
             ("[plant]\nr_lmm = 1.0", "plant.r_lmm"),
@@ -1081,6 +1373,37 @@ runs = 10
             ("[plant]\nicr_expansion = 0.5", "plant.icr_expansion"),
             ("[controller]\ngauge_mm = 0.0", "controller.gauge_mm"),
             ("[plant]\nphysics_step_ms = 2.0", "plant.physics_step_ms"),
+            ("[sonar]\nwall_radius_mm = 500.0", "sonar.wall_radius_mm"),
+            (
+                "[sonar]\nwall_kinks = [[100.0, 1.0], [50.0, 1.0]]",
+                "sonar.wall_kinks",
+            ),
+            ("[sonar]\nwall_kinks = [[1.0]]", "sonar.wall_kinks[0]"),
+            (
+                "[sonar]\nwall_wave_length_mm = 0.0",
+                "sonar.wall_wave_length_mm",
+            ),
+            (
+                "[sonar]\nwall_roughness_mm = -1.0",
+                "sonar.wall_roughness_mm",
+            ),
+            (
+                "[sonar.opposite_wall]\nradius_mm = 10.0",
+                "sonar.opposite_wall.radius_mm",
+            ),
+            (
+                "[sonar.opposite_wall]\ndistance_mm = 0.0",
+                "sonar.opposite_wall.distance_mm",
+            ),
+            ("[sonar]\ntemperature_c = -300.0", "sonar.temperature_c"),
+            (
+                "[sonar]\nfront_mounting_angle_deg = 12.0",
+                "sonar.front_mounting_angle_deg",
+            ),
+            (
+                "[sonar]\nspecular_onset_deg = 13.0",
+                "sonar.specular_onset_deg",
+            ),
             ("seed = -3", "seed"),
             ("[unknown]\nx = 1", "unknown"),
         ] {

@@ -14,7 +14,8 @@
 //! | tracks | effective sprocket radii `r_L`, `r_R`; force-dependent longitudinal slip | [`terrain`] |
 //! | turning | ICR expansion χ and body ICR offset (lateral skid) | [`terrain`], [`body`] |
 //! | encoders | integer counts per sprocket revolution | [`encoder`] |
-//! | wall and sonars | perpendicular ranges with noise, alternating schedule, dropouts, spurious echoes | [`sonar`] |
+//! | walls | straight, curved, piecewise, wavy, rough; one side or a corridor | [`wall`] |
+//! | sonars | exact beam ranges with noise, alternating schedule, dropouts, spurious echoes, speed of sound, mounting errors, specular loss | [`sonar`] |
 //!
 //! # Assumptions (the paper does not give these)
 //!
@@ -29,6 +30,7 @@ pub mod drive;
 pub mod encoder;
 pub mod sonar;
 pub mod terrain;
+pub mod wall;
 
 use core::num::NonZeroU64;
 
@@ -42,8 +44,12 @@ use crosstrack_hal::orientation::Ping;
 pub use crosstrack_dg96::bridge::message::Truth;
 pub use crosstrack_sonar::{Mounting, WallSide};
 pub use drive::DriveParams;
-pub use sonar::{SonarConfig, range_noise_for_heading};
+pub use sonar::{
+    OppositeWall, SPEED_OF_SOUND_20C_MM_S, SonarConfig, range_noise_for_heading,
+    speed_of_sound_mm_s,
+};
 pub use terrain::Terrain;
+pub use wall::{Kink, WallShape};
 
 use drive::{DriveLoop, LoadNoise};
 use encoder::Encoder;
@@ -307,6 +313,7 @@ mod stream {
     pub(super) const LOAD_RIGHT: u64 = 2;
     pub(super) const SONAR_NOISE: u64 = 3;
     pub(super) const SONAR_FAULTS: u64 = 4;
+    pub(super) const SONAR_SPECULAR: u64 = 5;
 }
 
 impl Plant {
@@ -352,6 +359,7 @@ impl Plant {
                 Instant::ZERO,
                 Rng::substream(seed, stream::SONAR_NOISE),
                 Rng::substream(seed, stream::SONAR_FAULTS),
+                Rng::substream(seed, stream::SONAR_SPECULAR),
             ),
         })
     }
@@ -493,15 +501,31 @@ impl Plant {
         self.sonars.overruns
     }
 
-    /// The perpendicular distance of each sensor to the wall now, mm, and
-    /// whether the wall is inside its beam (the truth behind the pings).
+    /// Where each sensor's beam (front as `left`, rear as `right`) meets a
+    /// wall now — the range along the beam, mm, and the incidence angle,
+    /// rad — without noise, scale or losses (the truth behind the pings);
+    /// `None` when it meets none.
     #[must_use]
-    pub fn sonar_truth(&self) -> Tracks<(f32, bool)> {
+    pub fn sonar_truth(&self) -> Tracks<Option<wall::Hit>> {
         use crosstrack_hal::orientation::SonarId;
         Tracks::new(
             self.sonars.geometry(self.body.pose, SonarId::Front),
             self.sonars.geometry(self.body.pose, SonarId::Rear),
         )
+    }
+
+    /// Turns the sonar pair to look at `side` of the body (the mounting
+    /// mirrored: a pair on a turret, or a second pair on the other side),
+    /// e.g. to see the same wall on the way back of an out-and-back run. The
+    /// controller's estimator must be told as well.
+    pub fn set_sonar_facing(&mut self, side: WallSide) {
+        self.sonars.set_facing(side);
+    }
+
+    /// The side of the body the sonar pair looks at.
+    #[must_use]
+    pub const fn sonar_facing(&self) -> WallSide {
+        self.sonars.facing()
     }
 
     /// The physics step, s.
