@@ -126,7 +126,8 @@ pub struct EfficiencyRow {
 
 /// The spread of the identified `C_R` over `seeds` seeds after each of
 /// `durations` seconds, for both identifiers, against the Cramér–Rao bound.
-/// The controller is given the effective gauge `χ·b`, so that the spread and
+/// The controller is given the effective gauge (`χ·b` on the encoders' scale,
+/// [`crate::plant::PlantConfig::encoder_gauge_mm`]), so that the spread and
 /// the mean measure the identifiers, not the skid-steering model error (see
 /// [`bias`]). Runs in parallel.
 ///
@@ -141,7 +142,7 @@ pub fn efficiency(
     let plant = base.plant_config()?;
     let c_r_true = f64::from(plant.c_r_true());
     let mut base = base.clone();
-    base.controller.gauge_mm = Some(plant.gauge_mm * plant.terrain.icr_expansion);
+    base.controller.gauge_mm = Some(plant.encoder_gauge_mm());
     let base = &base;
     for identifier in ["mrac", "rls"] {
         for &duration in durations {
@@ -205,13 +206,14 @@ pub struct BiasRow {
 }
 
 /// The mean identified `C_R` (RLS, `duration_s`) for the paper's model input
-/// and ours, with the nominal and the effective (`χ·b`) gauge.
+/// and ours, with the nominal and the effective gauge (`χ·b` on the
+/// encoders' scale, [`crate::plant::PlantConfig::encoder_gauge_mm`]).
 ///
 /// # Errors
 /// [`RunError`].
 pub fn bias(base: &Scenario, seeds: u64, duration_s: f32) -> Result<Vec<BiasRow>, RunError> {
     let plant = base.plant_config()?;
-    let (nominal, effective) = (plant.gauge_mm, plant.gauge_mm * plant.terrain.icr_expansion);
+    let (nominal, effective) = (plant.gauge_mm, plant.encoder_gauge_mm());
     let mut rows = Vec::new();
     for model_input in ["reference", "measured"] {
         for gauge_mm in [nominal, effective] {
@@ -308,9 +310,10 @@ pub fn umbmark(
         s.plant.r_r_mm = (2.0 * r * ratio / (1.0 + ratio)) as f32;
     }
     // The gauge error (type B) is assumed calibrated: the controller knows
-    // the effective gauge χ·b, for odometry and for identification alike.
+    // the effective gauge (χ·b on the encoders' scale), for odometry and
+    // for identification alike.
     let plant = s.plant_config()?;
-    s.controller.gauge_mm = Some(plant.gauge_mm * plant.terrain.icr_expansion);
+    s.controller.gauge_mm = Some(plant.encoder_gauge_mm());
     let c_r = match source {
         CrSource::Unity => 1.0,
         CrSource::True => f64::from(s.plant_config()?.c_r_true()),

@@ -196,3 +196,54 @@ fn invalid_configurations_name_the_field() {
     };
     assert!(Plant::new(bad, 0).is_err());
 }
+
+/// Slip shortens the travel in reverse as it does forward: driving back on
+/// sand mirrors driving ahead (the slip has the sign of `F·ω`).
+#[test]
+fn reversing_slips_like_driving_forward() {
+    let run = |command: f32| {
+        let config = PlantConfig {
+            terrain: Terrain::SAND,
+            radius_mm: Tracks::both(146.0),
+            ..quiet()
+        };
+        let mut p = Plant::new(config, 1).unwrap();
+        p.set_command(Tracks::both(command));
+        p.advance_to(Instant::from_millis(10_000));
+        (p.pose(), p.slip(), p.encoder_counts())
+    };
+    let (ahead, slip_ahead, counts_ahead) = run(100.0);
+    let (back, slip_back, counts_back) = run(-100.0);
+    // (The counter floors: one count apart at most.)
+    assert!((counts_back.left + counts_ahead.left).abs() <= 1);
+    assert!(slip_ahead.left > 0.05 && (slip_back.left - slip_ahead.left).abs() < 1e-6);
+    assert!(
+        (back.x_mm + ahead.x_mm).abs() < 1e-2,
+        "{back:?} vs {ahead:?}"
+    );
+}
+
+/// Turning on the spot, the heading follows the encoders' travel difference
+/// over `χ·b/(1 − i)`: the gauge odometry needs on this ground.
+#[test]
+fn a_spot_turn_turns_by_the_encoder_gauge() {
+    for terrain in [Terrain::CONCRETE, Terrain::SAND] {
+        let config = PlantConfig {
+            terrain,
+            radius_mm: Tracks::both(146.0),
+            ..quiet()
+        };
+        let mut p = Plant::new(config, 1).unwrap();
+        p.set_command(Tracks::new(-50.0, 50.0));
+        p.advance_to(Instant::from_millis(8_000));
+        let counts = p.encoder_counts();
+        #[allow(clippy::cast_precision_loss)]
+        let travel = (counts.right - counts.left) as f32 / config.counts_per_mm();
+        let expected = travel / config.encoder_gauge_mm();
+        let theta = p.pose().theta_rad;
+        assert!((theta / expected - 1.0).abs() < 2e-3, "{terrain:?}: {theta} vs {expected}");
+        // And not over χ·b, which the slip would make 0.5 % to 8.7 % too fast.
+        let naive = travel / config.gauge_true_mm();
+        assert!((theta / naive - 1.0).abs() > 4e-3);
+    }
+}

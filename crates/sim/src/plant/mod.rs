@@ -221,6 +221,27 @@ impl PlantConfig {
         r / l
     }
 
+    /// The plant's effective (ICR-expanded) gauge `χ·b`, mm: the heading
+    /// turns by `(d_R − d_L)/(χ·b)` for tread ground distances `d`.
+    #[must_use]
+    pub fn gauge_true_mm(&self) -> f32 {
+        self.terrain.icr_expansion * self.gauge_mm
+    }
+
+    /// The effective gauge on the encoders' scale, mm: `χ·b/(1 − i)`, with
+    /// `i` the slip of a track working against rolling resistance alone.
+    /// In steady motion, straight or turning on the spot, the heading turns
+    /// by the encoders' track-travel difference over this (slip shortens
+    /// both treads' travel alike), so it is the gauge that odometry and an
+    /// identifier fed encoder speeds must use: 0.5 % above `χ·b` on
+    /// concrete, 8.7 % on sand.
+    #[must_use]
+    pub fn encoder_gauge_mm(&self) -> f32 {
+        let n = self.normal_load_n();
+        let slip = self.terrain.slip(self.terrain.rolling_resistance * n, n);
+        self.gauge_true_mm() / (1.0 - slip)
+    }
+
     /// Encoder counts per mm of track at the nominal radius.
     #[must_use]
     pub fn counts_per_mm(&self) -> f32 {
@@ -287,7 +308,10 @@ impl Track {
         let v1 = self.drive.omega * input.radius_mm;
         let accel_m_s2 = 1e-3 * (v1 - v0) / step_s;
         self.force = load + 0.5 * c.mass_kg * accel_m_s2;
-        self.slip = c.terrain.slip(self.force, n);
+        // A track slips back when it drives (its force along its motion) and
+        // is dragged ahead when it brakes: the sign of F·ω, in reverse too.
+        let slip = c.terrain.slip(self.force, n);
+        self.slip = if step.angle_rad < 0.0 { -slip } else { slip };
         self.encoder.advance(step.angle_rad);
         let d = input.radius_mm * step.angle_rad * (1.0 - self.slip);
         self.ground_speed = d / step_s;

@@ -15,8 +15,10 @@
 //! with `μ` the adhesion coefficient and `i₀` the slip at which the shear
 //! stress develops (here a slip, not a shear length: the model is used per
 //! track, not integrated along the contact patch). Slip is capped at 0.95
-//! (a spinning track). Braking force gives negative slip (the ground moves
-//! the track).
+//! (a spinning track). The slip has the sign of `F·ω`: positive while the
+//! track drives (its force along its motion, forward or in reverse),
+//! negative while it brakes (the ground drags the track ahead of its
+//! sprocket).
 //!
 //! # Skid steering
 //!
