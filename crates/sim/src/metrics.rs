@@ -16,8 +16,17 @@ use serde::Serialize;
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Metrics {
     /// The compensation gain the plant calls for (`r_R/r_L` with the mean
-    /// effect of slip).
+    /// effect of slip) in the straight runs, at `drive.speed_mm_s`
+    /// (`PlantConfig::c_r_at`; the same at every speed with force-only
+    /// slip, the default).
     pub c_r_true: f64,
+    /// The same at the identification's mean speed `identify.base_mm_s`:
+    /// what an unbiased identification finds.
+    pub c_r_true_identify: f64,
+    /// The plant's effective gauge `χ·b`, mm (`PlantConfig::gauge_true_mm`;
+    /// on the encoders' scale the heading sees `χ·b/(1 − i)`, with `i` the
+    /// rolling-resistance slip: `PlantConfig::encoder_gauge_mm`).
+    pub gauge_true_mm: f64,
     /// The identified `C_R`, or `null` when nothing was identified.
     pub c_r_identified: Option<f64>,
     /// The identifier's own estimate of the spread of `c_r_identified`.

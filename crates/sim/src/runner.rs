@@ -523,9 +523,12 @@ fn outcome(
         trace.extend(rows);
     }
     let summary = Summary::of(&runs);
+    let plant = scenario.plant_config()?;
     Ok(Outcome {
         metrics: Metrics {
-            c_r_true: f64::from(scenario.plant_config()?.c_r_true()),
+            c_r_true: f64::from(plant.c_r_at(scenario.drive.speed_mm_s)),
+            c_r_true_identify: f64::from(plant.c_r_at(scenario.identify.base_mm_s)),
+            gauge_true_mm: f64::from(plant.gauge_true_mm()),
             c_r_identified: calibration.map(|c| f64::from(c.c_r())),
             c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
             c_r_used,

@@ -50,7 +50,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::plant::{
     DriveInput, DriveParams, Kink, LoadConfig, Mounting, OppositeWall, PlantConfig, SonarConfig,
-    Terrain, WallShape, WallSide, range_noise_for_heading, speed_of_sound_mm_s,
+    SpeedSlip, Terrain, WallShape, WallSide, range_noise_for_heading, speed_of_sound_mm_s,
 };
 
 /// A scenario file.
@@ -230,6 +230,19 @@ pub struct PlantSection {
     pub encoder_counts_per_rev: u32,
     /// Physics step, ms.
     pub physics_step_ms: f32,
+    /// Slip of the left track added per mm/s of its tread speed, s/mm
+    /// (slip `i += c_v·|v|`; see `crate::plant::terrain`). Default 0 (slip
+    /// from force only). A difference between the sides makes `C_R` depend
+    /// on speed: 1e-5 s/mm more on the right lowers it by 8.1e-4 from 20 to
+    /// 100 mm/s.
+    pub speed_slip_l_s_per_mm: f32,
+    /// The same for the right track, s/mm. Default 0.
+    pub speed_slip_r_s_per_mm: f32,
+    /// Slip of the left track added per mm/s² of its tread acceleration
+    /// along its motion, s²/mm (`i += c_a·v̇`). Default 0.
+    pub accel_slip_l_s2_per_mm: f32,
+    /// The same for the right track, s²/mm. Default 0.
+    pub accel_slip_r_s2_per_mm: f32,
 }
 
 impl Default for PlantSection {
@@ -258,6 +271,10 @@ impl Default for PlantSection {
             droop_rad_s_per_n: p.drive.left.droop_rad_s_per_n,
             encoder_counts_per_rev: p.encoder_counts_per_rev,
             physics_step_ms: 1.0,
+            speed_slip_l_s_per_mm: p.speed_slip.per_mm_s.left,
+            speed_slip_r_s_per_mm: p.speed_slip.per_mm_s.right,
+            accel_slip_l_s2_per_mm: p.speed_slip.per_mm_s2.left,
+            accel_slip_r_s2_per_mm: p.speed_slip.per_mm_s2.right,
         }
     }
 }
@@ -1073,6 +1090,16 @@ impl Scenario {
             gauge_mm: positive("plant.gauge_mm", p.gauge_mm)?,
             mass_kg: positive("plant.mass_kg", p.mass_kg)?,
             terrain,
+            speed_slip: SpeedSlip {
+                per_mm_s: Tracks::new(
+                    finite("plant.speed_slip_l_s_per_mm", p.speed_slip_l_s_per_mm)?,
+                    finite("plant.speed_slip_r_s_per_mm", p.speed_slip_r_s_per_mm)?,
+                ),
+                per_mm_s2: Tracks::new(
+                    finite("plant.accel_slip_l_s2_per_mm", p.accel_slip_l_s2_per_mm)?,
+                    finite("plant.accel_slip_r_s2_per_mm", p.accel_slip_r_s2_per_mm)?,
+                ),
+            },
             load: LoadConfig {
                 constant_n: Tracks::new(
                     finite("plant.load_l_n", p.load_l_n)?,
@@ -1374,6 +1401,14 @@ radius_mm = 235000.0
             ("[controller]\ngauge_mm = 0.0", "controller.gauge_mm"),
             ("[plant]\nphysics_step_ms = 2.0", "plant.physics_step_ms"),
             ("[sonar]\nwall_radius_mm = 500.0", "sonar.wall_radius_mm"),
+            (
+                "[plant]\nspeed_slip_r_s_per_mm = inf",
+                "plant.speed_slip_r_s_per_mm",
+            ),
+            (
+                "[plant]\naccel_slip_l_s2_per_mm = nan",
+                "plant.accel_slip_l_s2_per_mm",
+            ),
             (
                 "[sonar]\nwall_kinks = [[100.0, 1.0], [50.0, 1.0]]",
                 "sonar.wall_kinks",

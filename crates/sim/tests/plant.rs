@@ -9,7 +9,7 @@ use crosstrack_core::tracks::Tracks;
 use crosstrack_hal::orientation::{Echo, OrientationSensor, SonarId};
 use crosstrack_hal::track_drive::{Mode, TrackDrive};
 use crosstrack_sim::devices::{Side, SimDrive, SimSonar};
-use crosstrack_sim::plant::{LoadConfig, Plant, PlantConfig, Terrain};
+use crosstrack_sim::plant::{LoadConfig, Plant, PlantConfig, SpeedSlip, Terrain};
 
 /// Commands that make the steady sprocket speeds stand in the ratio `ratio`
 /// (`ω_L/ω_R`) at a ground speed of about `v` mm/s, allowing for the droop
@@ -241,9 +241,119 @@ fn a_spot_turn_turns_by_the_encoder_gauge() {
         let travel = (counts.right - counts.left) as f32 / config.counts_per_mm();
         let expected = travel / config.encoder_gauge_mm();
         let theta = p.pose().theta_rad;
-        assert!((theta / expected - 1.0).abs() < 2e-3, "{terrain:?}: {theta} vs {expected}");
+        assert!(
+            (theta / expected - 1.0).abs() < 2e-3,
+            "{terrain:?}: {theta} vs {expected}"
+        );
         // And not over χ·b, which the slip would make 0.5 % to 8.7 % too fast.
         let naive = travel / config.gauge_true_mm();
         assert!((theta / naive - 1.0).abs() > 4e-3);
     }
+}
+
+/// The mean ground-speed ratio `v_R/v_L` and sprocket speed (rad/s) over
+/// the last 5 s of 15 s at equal sprocket speeds near `v` mm/s.
+fn ratio_at_equal_sprockets(config: PlantConfig, v: f32) -> (f64, f64) {
+    let mut p = Plant::new(config, 1).unwrap();
+    p.set_command(commands(&config, v, 1.0));
+    p.advance_to(Instant::from_millis(10_000));
+    let (mut l, mut r, mut w, mut n) = (0.0_f64, 0.0_f64, 0.0_f64, 0.0_f64);
+    for _ in 0..5_000 {
+        p.step();
+        let g = p.ground_speed();
+        l += f64::from(g.left);
+        r += f64::from(g.right);
+        w += f64::from(p.sprocket_speed().mean());
+        n += 1.0;
+    }
+    (r / l, w / n)
+}
+
+/// Slip that grows with speed, more on one side: `C_R` at 100 mm/s is not
+/// `C_R` at 20 mm/s, by the documented amount; without it (the default)
+/// the force-only plant needs one `C_R` at every speed.
+#[test]
+fn c_r_depends_on_speed_as_documented() {
+    let worn = PlantConfig {
+        speed_slip: SpeedSlip {
+            per_mm_s: Tracks::new(0.0, 1e-5),
+            ..SpeedSlip::default()
+        },
+        ..quiet()
+    };
+    let mut measured = Vec::new();
+    for v in [20.0_f32, 100.0] {
+        let (ratio, omega) = ratio_at_equal_sprockets(worn, v);
+        // The closed form at the sprocket speed reached.
+        #[allow(clippy::cast_possible_truncation)]
+        let speed = (omega * f64::from(worn.nominal_radius_mm)) as f32;
+        let expected = f64::from(worn.c_r_at(speed));
+        assert!(
+            (ratio - expected).abs() < 1e-5,
+            "{v}: {ratio} vs {expected}"
+        );
+        measured.push(ratio);
+        // The old model is the special case: no speed terms, one C_R.
+        let (plain, _) = ratio_at_equal_sprockets(quiet(), v);
+        assert!(
+            (plain - f64::from(quiet().c_r_true())).abs() < 1e-5,
+            "{plain}"
+        );
+        assert!((plain - 146.438 / 146.0).abs() < 1e-5);
+    }
+    // −C_R·Δc_v·ΔV/(1 − i_F): −8.1e-4 from 20 to 100 mm/s (to first order
+    // in the slip, and with the speeds the droop leaves).
+    let n = worn.normal_load_n();
+    let i_f = f64::from(worn.terrain.slip(worn.terrain.rolling_resistance * n, n));
+    let documented = -(146.438 / 146.0) * 1e-5 * 80.0 * (146.438 / 146.0) / (1.0 - i_f);
+    assert!((documented + 8.1e-4).abs() < 1e-5, "{documented}");
+    let moved = measured[1] - measured[0];
+    assert!(
+        (moved / documented - 1.0).abs() < 0.02,
+        "{moved} vs {documented}"
+    );
+    assert!((f64::from(worn.c_r_at(100.0) - worn.c_r_at(20.0)) - documented).abs() < 1e-5);
+    assert_eq!(
+        quiet().c_r_at(20.0).to_bits(),
+        quiet().c_r_at(100.0).to_bits()
+    );
+}
+
+/// Accelerating adds `c_a·v̇` to a track's slip, exactly, and nothing once
+/// the speed is steady.
+#[test]
+fn acceleration_adds_its_slip() {
+    let c_a = 1e-6;
+    let stretchy = PlantConfig {
+        speed_slip: SpeedSlip {
+            per_mm_s2: Tracks::new(c_a, 0.0),
+            ..SpeedSlip::default()
+        },
+        ..quiet()
+    };
+    let (mut plain, mut with) = (
+        Plant::new(quiet(), 1).unwrap(),
+        Plant::new(stretchy, 1).unwrap(),
+    );
+    for p in [&mut plain, &mut with] {
+        p.set_command(Tracks::both(100.0));
+    }
+    let mut largest = 0.0_f32;
+    for _ in 0..2_000 {
+        let before = with.sprocket_speed().left;
+        plain.step();
+        with.step();
+        let accel = stretchy.radius_mm.left * (with.sprocket_speed().left - before) / with.step_s();
+        let extra = with.slip().left - plain.slip().left;
+        assert!(
+            (extra - c_a * accel).abs() < 2e-7,
+            "{extra} vs {}",
+            c_a * accel
+        );
+        assert!(with.slip().right.to_bits() == plain.slip().right.to_bits());
+        largest = largest.max(extra);
+    }
+    // 100 mm/s through a 0.1 s loop: about 1.1e3 mm/s² at the start.
+    assert!(largest > 1e-3, "{largest}");
+    assert!((with.slip().left - plain.slip().left).abs() < 1e-7);
 }

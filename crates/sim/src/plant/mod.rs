@@ -48,7 +48,7 @@ pub use sonar::{
     OppositeWall, SPEED_OF_SOUND_20C_MM_S, SonarConfig, range_noise_for_heading,
     speed_of_sound_mm_s,
 };
-pub use terrain::Terrain;
+pub use terrain::{SpeedSlip, Terrain};
 pub use wall::{Kink, WallShape};
 
 use drive::{DriveLoop, LoadNoise};
@@ -110,6 +110,8 @@ pub struct PlantConfig {
     pub mass_kg: f32,
     /// The ground.
     pub terrain: Terrain,
+    /// Slip beyond the force model: its speed and acceleration terms.
+    pub speed_slip: SpeedSlip,
     /// Load disturbances.
     pub load: LoadConfig,
     /// Encoder counts per sprocket revolution (after 4× decoding).
@@ -123,7 +125,8 @@ pub struct PlantConfig {
 impl Default for PlantConfig {
     /// The paper's ANDROS: `K_L = 7.608e-3`, `K_R = 7.458e-3` rad/s per mm/s,
     /// `τ = 0.1 s`, radii 146 and 146.438 mm (`C_R = 1.003`), gauge 600 mm,
-    /// 317.5 kg, concrete, default loads, encoders and sonars, 1 ms step.
+    /// 317.5 kg, concrete with force-only slip, default loads, encoders and
+    /// sonars, 1 ms step.
     fn default() -> Self {
         Self {
             input: DriveInput::SpeedCommand,
@@ -144,6 +147,7 @@ impl Default for PlantConfig {
             gauge_mm: 600.0,
             mass_kg: 3115.0 / G,
             terrain: Terrain::CONCRETE,
+            speed_slip: SpeedSlip::default(),
             load: LoadConfig::default(),
             encoder_counts_per_rev: 120_000,
             sonar: SonarConfig::default(),
@@ -176,6 +180,9 @@ impl PlantConfig {
         pos(self.gauge_mm, "gauge_mm")?;
         pos(self.mass_kg, "mass_kg")?;
         self.terrain.validate().map_err(Error::InvalidParameter)?;
+        self.speed_slip
+            .validate()
+            .map_err(Error::InvalidParameter)?;
         let l = &self.load;
         if !(l.constant_n.is_finite() && l.random_std_n.is_finite() && l.random_std_n >= 0.0) {
             return Err(Error::InvalidParameter("load"));
@@ -207,17 +214,43 @@ impl PlantConfig {
         0.5 * self.mass_kg * G
     }
 
-    /// The compensation gain the plant calls for: `C_R/C_L` that makes the
-    /// ground speeds equal in steady straight driving,
-    /// `r_R·(1 − i_R)/(r_L·(1 − i_L))`, with each track's slip at its mean
-    /// force (rolling resistance plus its constant extra load).
+    /// The compensation gain the plant calls for in slow steady straight
+    /// driving: [`Self::c_r_at`] in the limit of zero speed, where only the
+    /// force slip counts. With force-only slip (the default) it is the
+    /// gain at every speed.
     #[must_use]
     pub fn c_r_true(&self) -> f32 {
+        self.c_r_at(0.0)
+    }
+
+    /// The compensation gain the plant calls for in steady straight driving
+    /// at `speed_mm_s`: the ratio `v_R/v_L` of the tread ground speeds with
+    /// both sprockets at `ω = speed/r_nominal` (what the identifier
+    /// measures with `C_R = 1` in force, and the `C_R/C_L` that makes the
+    /// ground speeds equal), `r·ω·(1 − i)` on each side with the slip at
+    /// its mean force (rolling resistance plus its constant extra load)
+    /// and its speed term (see [`terrain`]).
+    #[must_use]
+    pub fn c_r_at(&self, speed_mm_s: f32) -> f32 {
         let n = self.normal_load_n();
         let rolling = self.terrain.rolling_resistance * n;
-        let slip = |extra: f32| self.terrain.slip(rolling + extra, n);
-        let l = self.radius_mm.left * (1.0 - slip(self.load.constant_n.left));
-        let r = self.radius_mm.right * (1.0 - slip(self.load.constant_n.right));
+        let omega = speed_mm_s / self.nominal_radius_mm;
+        let ground = |r: f32, extra: f32, c_v: f32| {
+            let v = r * omega;
+            let slip = terrain::total_slip(self.terrain.slip(rolling + extra, n), c_v, 0.0, v, 0.0);
+            // At zero speed the ratio of the speeds is that of r·(1 − i).
+            r * (1.0 - slip)
+        };
+        let l = ground(
+            self.radius_mm.left,
+            self.load.constant_n.left,
+            self.speed_slip.per_mm_s.left,
+        );
+        let r = ground(
+            self.radius_mm.right,
+            self.load.constant_n.right,
+            self.speed_slip.per_mm_s.right,
+        );
         r / l
     }
 
@@ -286,6 +319,10 @@ struct TrackInput {
     radius_mm: f32,
     command: f32,
     constant_load_n: f32,
+    /// `c_v`, s/mm.
+    speed_slip: f32,
+    /// `c_a`, s²/mm.
+    accel_slip: f32,
 }
 
 impl Track {
@@ -308,10 +345,22 @@ impl Track {
         let v1 = self.drive.omega * input.radius_mm;
         let accel_m_s2 = 1e-3 * (v1 - v0) / step_s;
         self.force = load + 0.5 * c.mass_kg * accel_m_s2;
+        let accel_mm_s2 = (v1 - v0) / step_s;
         // A track slips back when it drives (its force along its motion) and
         // is dragged ahead when it brakes: the sign of F·ω, in reverse too.
         let slip = c.terrain.slip(self.force, n);
-        self.slip = if step.angle_rad < 0.0 { -slip } else { slip };
+        let (force_slip, accel_along) = if step.angle_rad < 0.0 {
+            (-slip, -accel_mm_s2)
+        } else {
+            (slip, accel_mm_s2)
+        };
+        self.slip = terrain::total_slip(
+            force_slip,
+            input.speed_slip,
+            input.accel_slip,
+            v1,
+            accel_along,
+        );
         self.encoder.advance(step.angle_rad);
         let d = input.radius_mm * step.angle_rad * (1.0 - self.slip);
         self.ground_speed = d / step_s;
@@ -434,6 +483,8 @@ impl Plant {
             radius_mm: side(&c.radius_mm),
             command: side(&self.command),
             constant_load_n: side(&c.load.constant_n),
+            speed_slip: side(&c.speed_slip.per_mm_s),
+            accel_slip: side(&c.speed_slip.per_mm_s2),
         };
         let left = input(|t| t.left);
         let right = input(|t| t.right);

@@ -20,6 +20,33 @@
 //! negative while it brakes (the ground drags the track ahead of its
 //! sprocket).
 //!
+//! # Slip that depends on speed and acceleration
+//!
+//! On a real floor the effective radius also changes with speed (the
+//! treads' grousers bite less, a film of dust shears) and during
+//! acceleration (the track belt stretches between sprocket and ground),
+//! and not equally on both sides, so the `C_R` a robot needs at 100 mm/s is
+//! not the one it needs at 20 mm/s. [`SpeedSlip`] adds to each track's
+//! force slip a term linear in its tread speed `v = r·ω` and one in its
+//! tread acceleration along its motion:
+//!
+//! ```text
+//! i = sgn(ω)·i_F(F) + c_v·|v| + c_a·sgn(ω)·v̇        (capped at ±0.95)
+//! ```
+//!
+//! with `c_v` (s/mm) and `c_a` (s²/mm) per side; all zero (the default) is
+//! the force-only model. In steady straight driving with the sprocket
+//! speeds equal (`ω = V/r` for a commanded `V`), the ground-speed ratio is
+//!
+//! ```text
+//! C_R(V) = r_R·(1 − i_F,R − c_v,R·r_R·ω) / (r_L·(1 − i_F,L − c_v,L·r_L·ω))
+//! ```
+//!
+//! ([`super::PlantConfig::c_r_at`]), so between two speeds it moves by
+//! `≈ −C_R·(c_v,R − c_v,L)·ΔV/(1 − i_F)` (with `r ≈ r_L ≈ r_R`): with
+//! `c_v,R − c_v,L = 1e-5 s/mm`, `−8.1e-4` from 20 to 100 mm/s, a quarter of
+//! the paper's `C_R − 1 = 0.003`.
+//!
 //! # Skid steering
 //!
 //! Following Martínez, Mandow et al. (*Approximating kinematics for tracked
@@ -37,6 +64,8 @@
 //! adhesion `μ`, `i₀` chosen so that rolling resistance alone slips by 0.5 %
 //! (concrete) to 8 % (sand), and χ from 1.1 to 1.6.
 
+use crosstrack_core::tracks::Tracks;
+
 /// The parameters of one kind of ground.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Terrain {
@@ -50,6 +79,55 @@ pub struct Terrain {
     pub icr_expansion: f32,
     /// Longitudinal offset of the body's ICR `x_v`, mm (positive forward).
     pub icr_offset_mm: f32,
+}
+
+/// The speed- and acceleration-dependent part of each track's slip (see
+/// the [module docs](self)). The default (all zero) is the force-only
+/// model.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SpeedSlip {
+    /// `c_v` of each track: slip ratio added per mm/s of tread speed
+    /// `|r·ω|`, s/mm.
+    pub per_mm_s: Tracks<f32>,
+    /// `c_a` of each track: slip ratio added per mm/s² of tread
+    /// acceleration along its motion, s²/mm.
+    pub per_mm_s2: Tracks<f32>,
+}
+
+impl SpeedSlip {
+    /// Checks the fields.
+    ///
+    /// # Errors
+    /// `"speed_slip"` or `"accel_slip"` when a coefficient is not finite.
+    pub fn validate(&self) -> Result<(), &'static str> {
+        if !self.per_mm_s.is_finite() {
+            return Err("speed_slip");
+        }
+        if !self.per_mm_s2.is_finite() {
+            return Err("accel_slip");
+        }
+        Ok(())
+    }
+}
+
+/// A track's total slip ratio (dimensionless, capped at ±[`MAX_SLIP`]): its
+/// force slip `force_slip` (already signed as `F·ω`) plus the speed term
+/// `c_v·|v|` and the acceleration term `c_a·a_along`, for a tread speed `v`
+/// (mm/s) and a tread acceleration along the motion `a_along` (mm/s²).
+#[must_use]
+pub fn total_slip(
+    force_slip: f32,
+    c_v: f32,
+    c_a: f32,
+    speed_mm_s: f32,
+    accel_along_mm_s2: f32,
+) -> f32 {
+    let i = force_slip + c_v * libm::fabsf(speed_mm_s) + c_a * accel_along_mm_s2;
+    if i.is_nan() {
+        force_slip
+    } else {
+        i.clamp(-MAX_SLIP, MAX_SLIP)
+    }
 }
 
 /// Largest slip ratio (a spinning track).
