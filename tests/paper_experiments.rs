@@ -77,7 +77,8 @@ fn hybrid_beats_cross_coupling_only() {
 
 /// The identified C_R is within 3σ (the identifier's own σ) of the truth,
 /// for several seeds and mismatches of both signs, when the controller knows
-/// the effective gauge χ·b.
+/// the effective gauge (χ·b on the encoders' scale); its drive gains are
+/// its own fit's.
 #[test]
 fn identified_c_r_is_within_three_sigma() {
     for (ratio, identifier) in [
@@ -94,7 +95,7 @@ fn identified_c_r_is_within_three_sigma() {
             };
             s.identify.identifier = identifier.to_string();
             s.plant.r_r_mm = s.plant.r_l_mm * ratio;
-            s.controller.gauge_mm = Some(600.0 * 1.1);
+            s.controller.gauge_mm = Some(s.plant_config().unwrap().encoder_gauge_mm());
             let truth = f64::from(s.plant_config().unwrap().c_r_true());
             let (_, cal) = identify_only(&s).unwrap();
             let cal = cal.expect("an estimate after 60 s");

@@ -18,6 +18,7 @@ use crosstrack_core::cross_coupling::Compensation;
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::Control;
 
+use crate::knowledge::Knowledge;
 use crate::runner::{self, Outcome, RunError, Stack as _};
 use crate::scenario::{Scenario, ScenarioError};
 
@@ -321,7 +322,8 @@ pub fn umbmark(
             .1
             .map_or(1.0, |c| f64::from(c.c_r())),
     };
-    let one = |clockwise: bool, run: u32| square_run(&s, c_r, clockwise, run, side_mm);
+    let know = runner::knowledge(&s)?;
+    let one = |clockwise: bool, run: u32| square_run(&s, &know, c_r, clockwise, run, side_mm);
     let cw = (0..runs)
         .into_par_iter()
         .map(|r| one(true, r))
@@ -349,6 +351,7 @@ pub fn umbmark(
 /// One UMBmark square; returns the true return-position error (x, y), mm.
 fn square_run(
     s: &Scenario,
+    know: &Knowledge,
     c_r: f64,
     clockwise: bool,
     run: u32,
@@ -365,12 +368,13 @@ fn square_run(
     #[allow(clippy::cast_possible_truncation)]
     let comp =
         Compensation::with_c_r(c_r as f32).map_err(|e| RunError::Executive(e.to_string()))?;
-    let effective_gauge = s.controller_gauge_mm()?;
-    let mut exec = runner::executive_with_gauge(
+    let effective_gauge = know.model.gauge_mm;
+    let mut exec = runner::executive_with(
         s,
         &stack,
-        Control::Hybrid(runner::supervisor(s, Some(comp))?),
+        Control::Hybrid(runner::supervisor(s, know, Some(comp))?),
         effective_gauge,
+        s.drive.accel_mm_s2,
         seed,
     )?;
     let mut clock = runner::Clock::start(s, seed, stack.truth()?.at)?;

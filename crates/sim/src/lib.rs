@@ -21,6 +21,8 @@ pub mod emulation;
 #[cfg(feature = "std")]
 pub mod experiments;
 #[cfg(feature = "std")]
+pub mod knowledge;
+#[cfg(feature = "std")]
 pub mod memory;
 #[cfg(feature = "std")]
 pub mod metrics;

@@ -27,6 +27,8 @@ pub struct Metrics {
     /// on the encoders' scale the heading sees `χ·b/(1 − i)`, with `i` the
     /// rolling-resistance slip: `PlantConfig::encoder_gauge_mm`).
     pub gauge_true_mm: f64,
+    /// What the controller believed about the robot.
+    pub controller_model: ControllerModel,
     /// The identified `C_R`, or `null` when nothing was identified.
     pub c_r_identified: Option<f64>,
     /// The identifier's own estimate of the spread of `c_r_identified`.
@@ -41,6 +43,49 @@ pub struct Metrics {
     pub summary: Summary,
     /// What `[faults]` injected, over every phase and run.
     pub faults: FaultMetrics,
+}
+
+/// `metrics.json`'s `controller_model` object: what the controller
+/// believed about the robot (`crate::knowledge`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ControllerModel {
+    /// `"fitted"` (on the excitation run) or `"plant"` (the truth).
+    pub drive_gains: &'static str,
+    /// Left drive-loop gain, rad/s per mm/s.
+    pub k_l: f64,
+    /// Right drive-loop gain, rad/s per mm/s.
+    pub k_r: f64,
+    /// Standard error of the fitted `k_l` (`null` for the plant's own).
+    pub k_l_std: Option<f64>,
+    /// Standard error of the fitted `k_r` (`null` for the plant's own).
+    pub k_r_std: Option<f64>,
+    /// Left drive-loop time constant, s.
+    pub tau_l_s: f64,
+    /// Right drive-loop time constant, s.
+    pub tau_r_s: f64,
+    /// Nominal sprocket radius, mm.
+    pub nominal_radius_mm: f64,
+    /// The gauge the controller believes, mm.
+    pub gauge_mm: f64,
+}
+
+impl ControllerModel {
+    /// The metrics of `know`.
+    #[must_use]
+    pub fn of(know: &crate::knowledge::Knowledge) -> Self {
+        let m = &know.model;
+        Self {
+            drive_gains: know.source(),
+            k_l: f64::from(m.k_l),
+            k_r: f64::from(m.k_r),
+            k_l_std: know.fit.map(|f| f64::from(f.left.gain_std)),
+            k_r_std: know.fit.map(|f| f64::from(f.right.gain_std)),
+            tau_l_s: f64::from(know.tau_s.0),
+            tau_r_s: f64::from(know.tau_s.1),
+            nominal_radius_mm: f64::from(m.nominal_radius_mm),
+            gauge_mm: f64::from(m.gauge_mm),
+        }
+    }
 }
 
 /// `metrics.json`'s `faults` object: what was injected, what the

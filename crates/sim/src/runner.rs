@@ -31,7 +31,6 @@ use crosstrack_core::identifier::AnyIdentifier;
 use crosstrack_core::independent::IndependentP;
 use crosstrack_core::motion_error::{Path, decompose};
 use crosstrack_core::mrac::Mrac;
-use crosstrack_core::orientation_model::OrientationModel;
 use crosstrack_core::rls::Rls;
 use crosstrack_core::supervisor::{Event, Mode, Supervisor};
 use crosstrack_core::time::{Duration, Instant};
@@ -44,10 +43,11 @@ use crosstrack_hal::orientation::OrientationSensor;
 use crosstrack_hal::track_drive::TrackDrive;
 
 use crate::devices::{Side, SimDrive, SimSonar};
+use crate::knowledge::{self, Knowledge};
 use crate::memory::Memory;
 use crate::metrics::{
-    FaultMetrics, IdentificationMetrics, InjectedFaults, Metrics, Phase as TracePhase, RunMetrics,
-    Summary, TraceRow,
+    ControllerModel, FaultMetrics, IdentificationMetrics, InjectedFaults, Metrics,
+    Phase as TracePhase, RunMetrics, Summary, TraceRow,
 };
 use crate::plant::{Plant, Truth};
 use crate::register::{HctlLoop, RegisterDrive, RegisterStack};
@@ -62,6 +62,8 @@ pub enum RunError {
     Executive(String),
     /// The serial bridge failed, or its peer is not an emulator.
     Link(String),
+    /// The drive-loop fit of the excitation run was refused (what and why).
+    DriveFit(String),
 }
 
 impl std::fmt::Display for RunError {
@@ -70,6 +72,7 @@ impl std::fmt::Display for RunError {
             Self::Scenario(e) => e.fmt(f),
             Self::Executive(e) => write!(f, "simulation failed: {e}"),
             Self::Link(e) => write!(f, "bridge: {e}"),
+            Self::DriveFit(e) => write!(f, "drive-loop fit of the excitation run: {e}"),
         }
     }
 }
@@ -291,14 +294,21 @@ macro_rules! on_stack {
     }};
 }
 
-/// What the controller believes about the robot: the paper's measured drive
-/// gains and the nominal radius and gauge (not the plant's true radii).
-fn controller_model(s: &Scenario) -> OrientationModel {
-    OrientationModel {
-        k_l: s.plant.k_l,
-        k_r: s.plant.k_r,
-        nominal_radius_mm: s.plant.nominal_radius_mm,
-        gauge_mm: s.controller_gauge_mm().unwrap_or(s.plant.gauge_mm),
+/// What the controller believes about the robot ([`crate::knowledge`]):
+/// the plant's own drive gains if the scenario says so, else those fitted
+/// on an excitation run of the scenario's robot.
+///
+/// # Errors
+/// [`RunError`] for an invalid scenario, a failed simulation or a refused
+/// fit.
+pub fn knowledge(s: &Scenario) -> Result<Knowledge, RunError> {
+    if knowledge::needs_excitation(s)? {
+        let fit = on_stack!(s, knowledge::excitation_seed(s.seed), |st| {
+            knowledge::excite(s, st)
+        })?;
+        Knowledge::fitted(s, fit)
+    } else {
+        Ok(Knowledge::plant(s)?)
     }
 }
 
@@ -331,20 +341,30 @@ fn estimator(s: &Scenario) -> Result<TwinSonar, ScenarioError> {
 
 fn executive<'a, S: Stack>(
     s: &Scenario,
+    know: &Knowledge,
     stack: &'a S,
     control: Control<AnyIdentifier>,
     seed: u64,
 ) -> Result<StackExecutive<'a, S>, RunError> {
-    executive_with_gauge(s, stack, control, s.controller_gauge_mm()?, seed)
+    executive_with(
+        s,
+        stack,
+        control,
+        know.model.gauge_mm,
+        s.drive.accel_mm_s2,
+        seed,
+    )
 }
 
 /// An executive over `stack`'s devices, faulted as `[faults]` says (with
-/// `seed`), whose odometry uses `gauge_mm`.
-pub(crate) fn executive_with_gauge<'a, S: Stack>(
+/// `seed`), whose odometry uses `gauge_mm` and whose commands ramp at
+/// `accel_mm_s2`.
+pub(crate) fn executive_with<'a, S: Stack>(
     s: &Scenario,
     stack: &'a S,
     control: Control<AnyIdentifier>,
     gauge_mm: f32,
+    accel_mm_s2: f32,
     seed: u64,
 ) -> Result<StackExecutive<'a, S>, RunError> {
     let faults = s.faults_config()?;
@@ -352,7 +372,7 @@ pub(crate) fn executive_with_gauge<'a, S: Stack>(
         s.supervisor_config()?.control_period,
         gauge_mm,
         s.controller.command_limit_mm_s,
-        s.drive.accel_mm_s2,
+        accel_mm_s2,
     );
     let now = stack.truth()?.at;
     crate::start::executive(
@@ -370,14 +390,16 @@ pub(crate) fn executive_with_gauge<'a, S: Stack>(
     )
 }
 
-/// The supervisor for `s`: identifying, or fixed on `fixed`.
+/// The supervisor for `s` believing `know`: identifying, or fixed on
+/// `fixed`.
 pub(crate) fn supervisor(
     s: &Scenario,
+    know: &Knowledge,
     fixed: Option<Compensation>,
 ) -> Result<Supervisor<AnyIdentifier>, ScenarioError> {
     let coupling = CrossCoupledPi::new(s.coupling_config()?, Compensation::UNITY)
         .map_err(|e| invalid_config("controller", &e))?;
-    let (config, model, id) = (s.supervisor_config()?, controller_model(s), identifier(s)?);
+    let (config, model, id) = (s.supervisor_config()?, know.model, identifier(s)?);
     match fixed {
         None => Supervisor::identifying(config, model, coupling, id),
         Some(c) => Supervisor::fixed(config, model, coupling, id, c),
@@ -391,11 +413,12 @@ pub(crate) fn supervisor(
 /// [`RunError`] for an invalid scenario or a failed simulation.
 pub fn run(scenario: &Scenario) -> Result<Outcome, RunError> {
     scenario.validate()?;
+    let know = knowledge(scenario)?;
     let mut trace = Vec::new();
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         Some(on_stack!(scenario, scenario.seed, |st| {
-            identification_phase(scenario, st, &mut trace, &mut memory)
+            identification_phase(scenario, &know, st, &mut trace, &mut memory)
         })?)
     } else {
         None
@@ -407,12 +430,12 @@ pub fn run(scenario: &Scenario) -> Result<Outcome, RunError> {
             let mut rows = Vec::new();
             let seed = run_seed(scenario.seed, run);
             let (metrics, faults) = on_stack!(scenario, seed, |st| drive_phase(
-                scenario, st, run, &memory, &mut rows
+                scenario, &know, st, run, &memory, &mut rows
             ))?;
             Ok((metrics, faults, rows))
         })
         .collect::<Result<_, RunError>>()?;
-    outcome(scenario, identified, c_r, results, trace)
+    outcome(scenario, &know, identified, c_r, results, trace)
 }
 
 /// One straight run's metrics, injected faults and trace.
@@ -447,12 +470,20 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     );
     prepare(&mut client, config.sonar.mounting.baseline_mm)?;
     let client = RefCell::new(client);
+    let know = if knowledge::needs_excitation(scenario)? {
+        let seed = knowledge::excitation_seed(scenario.seed);
+        let stack = BridgedStack::new(&client, &config, seed)?;
+        Knowledge::fitted(scenario, knowledge::excite(scenario, &stack)?)?
+    } else {
+        Knowledge::plant(scenario)?
+    };
     let mut trace = Vec::new();
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         let stack = BridgedStack::new(&client, &config, scenario.seed)?;
         Some(identification_phase(
             scenario,
+            &know,
             &stack,
             &mut trace,
             &mut memory,
@@ -465,10 +496,10 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     for run in 0..scenario.drive.runs {
         let stack = BridgedStack::new(&client, &config, run_seed(scenario.seed, run))?;
         let mut rows = Vec::new();
-        let (metrics, faults) = drive_phase(scenario, &stack, run, &memory, &mut rows)?;
+        let (metrics, faults) = drive_phase(scenario, &know, &stack, run, &memory, &mut rows)?;
         results.push((metrics, faults, rows));
     }
-    let mut outcome = outcome(scenario, identified, c_r, results, trace)?;
+    let mut outcome = outcome(scenario, &know, identified, c_r, results, trace)?;
     outcome.metrics.faults.injected.link_bits_flipped =
         client.into_inner().into_inner().counts().bits_flipped;
     Ok(outcome)
@@ -503,6 +534,7 @@ fn c_r_used(scenario: &Scenario, memory: &Memory, now: Instant) -> Result<f64, S
 /// `metrics.json` and the whole trace, from the phases' results.
 fn outcome(
     scenario: &Scenario,
+    know: &Knowledge,
     identified: Option<(Identified, FaultMetrics)>,
     c_r_used: f64,
     results: Vec<Phase>,
@@ -529,6 +561,7 @@ fn outcome(
             c_r_true: f64::from(plant.c_r_at(scenario.drive.speed_mm_s)),
             c_r_true_identify: f64::from(plant.c_r_at(scenario.identify.base_mm_s)),
             gauge_true_mm: f64::from(plant.gauge_true_mm()),
+            controller_model: ControllerModel::of(know),
             c_r_identified: calibration.map(|c| f64::from(c.c_r())),
             c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
             c_r_used,
@@ -541,28 +574,23 @@ fn outcome(
     })
 }
 
-/// The identification phase on the scenario's stack.
-fn identify_phase_on_stack(
-    scenario: &Scenario,
-    trace: &mut Vec<TraceRow>,
-) -> Result<Identified, RunError> {
-    on_stack!(scenario, scenario.seed, |st| identification_phase(
-        scenario,
-        st,
-        trace,
-        &mut Memory::new()
-    ))
-    .map(|(identified, _)| identified)
-}
-
-/// The identification phase alone (no straight runs): its metrics and the
+/// The identification phase alone (no straight runs, after the
+/// excitation run if the drive gains are fitted): its metrics and the
 /// calibration the supervisor fixed at its end.
 ///
 /// # Errors
 /// [`RunError`].
 pub fn identify_only(scenario: &Scenario) -> Result<Identified, RunError> {
     scenario.validate()?;
-    identify_phase_on_stack(scenario, &mut Vec::new())
+    let know = knowledge(scenario)?;
+    on_stack!(scenario, scenario.seed, |st| identification_phase(
+        scenario,
+        &know,
+        st,
+        &mut Vec::new(),
+        &mut Memory::new()
+    ))
+    .map(|(identified, _)| identified)
 }
 
 /// The seed of straight run `run` (the identification phase uses `seed`).
@@ -614,12 +642,14 @@ impl Clock {
 
 pub(crate) fn identification_phase<S: Stack>(
     s: &Scenario,
+    know: &Knowledge,
     stack: &S,
     trace: &mut Vec<TraceRow>,
     memory: &mut Memory,
 ) -> Result<(Identified, FaultMetrics), RunError> {
     let seed = s.seed;
-    let mut exec = executive(s, stack, Control::Hybrid(supervisor(s, None)?), seed)?;
+    let control = Control::Hybrid(supervisor(s, know, None)?);
+    let mut exec = executive(s, know, stack, control, seed)?;
     let mut clock = Clock::start(s, seed, stack.truth()?.at)?;
     let start = clock.secs();
     let id = &s.identify;
@@ -645,7 +675,7 @@ pub(crate) fn identification_phase<S: Stack>(
         }
         let along = truth.pose.x_mm;
         trace.push(row(
-            s,
+            know,
             clock.secs(),
             TracePhase::Identify,
             0,
@@ -674,11 +704,7 @@ pub(crate) fn identification_phase<S: Stack>(
         )
     }) {
         // The robot's memory: stored once, read back by every run.
-        let record = crosstrack_executive::calibration::record(
-            &c,
-            &controller_model(s),
-            (s.plant.tau_l_s, s.plant.tau_r_s),
-        );
+        let record = crosstrack_executive::calibration::record(&c, &know.model, know.tau_s);
         memory
             .store(
                 &mut crosstrack_executive::calibration::StoreOnce::new(),
@@ -710,7 +736,11 @@ pub(crate) fn identification_phase<S: Stack>(
 }
 
 /// The controller of a straight run with `C_R = c_r`.
-fn drive_control(s: &Scenario, c_r: f64) -> Result<Control<AnyIdentifier>, ScenarioError> {
+fn drive_control(
+    s: &Scenario,
+    know: &Knowledge,
+    c_r: f64,
+) -> Result<Control<AnyIdentifier>, ScenarioError> {
     Ok(match s.drive_mode()? {
         DriveMode::Independent => Control::Independent(
             IndependentP::new(s.independent_config()?)
@@ -720,7 +750,7 @@ fn drive_control(s: &Scenario, c_r: f64) -> Result<Control<AnyIdentifier>, Scena
             #[allow(clippy::cast_possible_truncation)]
             let comp =
                 Compensation::with_c_r(c_r as f32).map_err(|e| invalid_config("drive.c_r", &e))?;
-            Control::Hybrid(supervisor(s, Some(comp))?)
+            Control::Hybrid(supervisor(s, know, Some(comp))?)
         }
     })
 }
@@ -730,6 +760,7 @@ const REBOOT: Duration = Duration::from_millis(500);
 
 pub(crate) fn drive_phase<S: Stack>(
     s: &Scenario,
+    know: &Knowledge,
     stack: &S,
     run: u32,
     memory: &Memory,
@@ -737,7 +768,7 @@ pub(crate) fn drive_phase<S: Stack>(
 ) -> Result<(RunMetrics, FaultMetrics), RunError> {
     let seed = run_seed(s.seed, run);
     let c_r = c_r_used(s, memory, stack.truth()?.at)?;
-    let mut exec = executive(s, stack, drive_control(s, c_r)?, seed)?;
+    let mut exec = executive(s, know, stack, drive_control(s, know, c_r)?, seed)?;
     let mut clock = Clock::start(s, seed, stack.truth()?.at)?;
     // A brown-out in the first run, if the scenario has one.
     let mut power_cut = if run == 0 {
@@ -768,7 +799,8 @@ pub(crate) fn drive_phase<S: Stack>(
             let back = clock.now.saturating_add(REBOOT);
             stack.advance_to(back)?;
             let c_r = c_r_used(s, memory, back)?;
-            exec = executive(s, stack, drive_control(s, c_r)?, seed.wrapping_add(7))?;
+            let control = drive_control(s, know, c_r)?;
+            exec = executive(s, know, stack, control, seed.wrapping_add(7))?;
             clock = Clock::start(s, seed.wrapping_add(7), stack.truth()?.at)?;
             continue;
         }
@@ -789,7 +821,7 @@ pub(crate) fn drive_phase<S: Stack>(
             diff_n = diff_n.saturating_add(1); // a tick count: cannot reach u32::MAX
         }
         trace.push(row(
-            s,
+            know,
             clock.secs(),
             TracePhase::Drive,
             run,
@@ -829,7 +861,7 @@ pub(crate) fn drive_phase<S: Stack>(
 
 #[allow(clippy::too_many_arguments)]
 fn row<L: TrackDrive, R: TrackDrive, O: OrientationSensor>(
-    s: &Scenario,
+    know: &Knowledge,
     t_s: f64,
     phase: TracePhase,
     run: u32,
@@ -859,7 +891,7 @@ fn row<L: TrackDrive, R: TrackDrive, O: OrientationSensor>(
         && sup.mode() != Mode::Fixed
     {
         let est = crosstrack_core::identifier::Identifier::estimate(sup.identifier());
-        let model = controller_model(s);
+        let model = know.model;
         if let Ok(c) = model.calibrate(est.b_p, est.b_p_std, Compensation::UNITY) {
             c_r_estimate = c.c_r();
             c_r_std = c.c_r_std.unwrap_or(f32::NAN);

@@ -544,6 +544,13 @@ pub struct ControllerSection {
     /// model); default: `plant.gauge_mm`. Skid steering makes the effective
     /// gauge `χ·b` (see `plant.icr_expansion`).
     pub gauge_mm: Option<f32>,
+    /// Where the controller's drive-loop gains `K_L`, `K_R` and time
+    /// constants come from: `"fitted"` (the default: least squares on a
+    /// short excitation run of the plant before anything else, what a user
+    /// can do; see `crate::knowledge`) or `"plant"` (the plant's own
+    /// `plant.k_l`, `k_r`, `tau_l_s`, `tau_r_s`: the truth, for experiments
+    /// that compare against it).
+    pub drive_gains: String,
 }
 
 impl Default for ControllerSection {
@@ -556,6 +563,7 @@ impl Default for ControllerSection {
             command_limit_mm_s: c.command_limit_mm_s,
             period_ms: 30.0,
             gauge_mm: None,
+            drive_gains: "fitted".to_string(),
         }
     }
 }
@@ -602,6 +610,15 @@ pub enum DriveMode {
     CrossCoupled,
     /// The independent proportional baseline.
     Independent,
+}
+
+/// Where the controller's drive gains come from (`[controller] drive_gains`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum DriveGains {
+    /// Fitted on an excitation run of the plant.
+    Fitted,
+    /// The plant's own.
+    Plant,
 }
 
 /// The identifiers of `[identify] identifier`.
@@ -880,6 +897,7 @@ impl Scenario {
         self.independent_config()?;
         millis("controller.period_ms", self.controller.period_ms)?;
         self.controller_gauge_mm()?;
+        self.drive_gains()?;
         self.faults_config()?;
         Ok(())
     }
@@ -957,6 +975,21 @@ impl Scenario {
                 format!(
                     "unknown mode `{other}` (expected `hybrid`, `cross_coupled` or `independent`)"
                 ),
+            )),
+        }
+    }
+
+    /// `[controller] drive_gains`.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for an unknown source.
+    pub fn drive_gains(&self) -> Result<DriveGains, ScenarioError> {
+        match self.controller.drive_gains.as_str() {
+            "fitted" => Ok(DriveGains::Fitted),
+            "plant" => Ok(DriveGains::Plant),
+            other => Err(invalid(
+                "controller.drive_gains",
+                format!("unknown source `{other}` (expected `fitted` or `plant`)"),
             )),
         }
     }
@@ -1399,6 +1432,10 @@ radius_mm = 235000.0
             ("[plant]\nterrain = \"ice\"", "plant.terrain"),
             ("[plant]\nicr_expansion = 0.5", "plant.icr_expansion"),
             ("[controller]\ngauge_mm = 0.0", "controller.gauge_mm"),
+            (
+                "[controller]\ndrive_gains = \"guessed\"",
+                "controller.drive_gains",
+            ),
             ("[plant]\nphysics_step_ms = 2.0", "plant.physics_step_ms"),
             ("[sonar]\nwall_radius_mm = 500.0", "sonar.wall_radius_mm"),
             (

@@ -137,6 +137,8 @@ pub fn soak(
     mut progress: impl FnMut(f64),
 ) -> Result<SoakReport, RunError> {
     base.validate()?;
+    // The robot's drive loops are fitted once, before its first mission.
+    let know = crate::runner::knowledge(base)?;
     let stack = Functional::new(base.plant_config()?, base.seed)?;
     let mut memory = Memory::new();
     let mut rng = Rng::substream(base.seed, 0x534F_414B);
@@ -173,7 +175,8 @@ pub fn soak(
         s.validate()?;
         stack.place_at_origin()?;
         let erases_before = memory.flash().max_erase_count();
-        let ((_, calibration), faults) = identification_phase(&s, &stack, &mut rows, &mut memory)?;
+        let ((_, calibration), faults) =
+            identification_phase(&s, &know, &stack, &mut rows, &mut memory)?;
         if memory.flash().max_erase_count() > erases_before {
             report.flash_writes = report.flash_writes.saturating_add(1);
         }
@@ -194,7 +197,7 @@ pub fn soak(
         rows.clear();
         for run in 0..s.drive.runs {
             stack.place_at_origin()?;
-            let (_, faults) = drive_phase(&s, &stack, run, &memory, &mut rows)?;
+            let (_, faults) = drive_phase(&s, &know, &stack, run, &memory, &mut rows)?;
             report.faults.add(&faults);
             check(&rows, limit, (range.min, range.max), &mut report);
             rows.clear();
