@@ -357,3 +357,31 @@ fn acceleration_adds_its_slip() {
     assert!(largest > 1e-3, "{largest}");
     assert!((with.slip().left - plain.slip().left).abs() < 1e-7);
 }
+
+/// Along a curved wall the twin sonars' heading is relative to the wall
+/// there: a robot driving dead straight past a wall of radius `R` sees its
+/// heading move by `−Δx/R`, the same signal a radius mismatch gives
+/// (`atan((r_rear − r_front)/L)` against `−asin(x/R)`, to the order of
+/// `L²/R²`).
+#[test]
+fn a_curved_wall_turns_the_sonar_heading() {
+    for radius in [50_000.0_f32, -50_000.0] {
+        let mut config = quiet();
+        config.sonar.wall.radius_mm = radius;
+        let mut p = Plant::new(config, 1).unwrap();
+        for x in [0.0_f32, 600.0, 1300.0] {
+            p.place(Pose::new(x, 0.0, 0.0));
+            let hits = p.sonar_truth();
+            let (front, rear) = (hits.left.unwrap(), hits.right.unwrap());
+            let heading = ((rear.range_mm - front.range_mm) / 840.0).atan();
+            // The wall's tangent at the sensors' midpoint has turned by x/R
+            // away from the robot for R > 0: against it the body is turned
+            // away from the wall, by −x/R.
+            let expected = -(x / radius).asin();
+            assert!(
+                (heading - expected).abs() < 2e-5 + 1e-3 * expected.abs(),
+                "R {radius}, x {x}: {heading} vs {expected}"
+            );
+        }
+    }
+}

@@ -18,7 +18,7 @@
 //! agrees to second order). No echo once the beam meets the wall more than
 //! the beam half-angle (±12°) from its normal (the echo is reflected away),
 //! or beyond the effective range (450–2000 mm). The sensors look at
-//! whichever side [`Sonars::set_facing`] last chose (the mounting's at the
+//! whichever side [`super::Plant::set_sonar_facing`] last chose (the mounting's at the
 //! start): turned around in a corridor they see its other wall.
 //!
 //! # Errors beyond white noise (defaults: none)
