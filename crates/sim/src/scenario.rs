@@ -322,13 +322,13 @@ pub struct SonarSection {
     /// Amplitude of a sinusoidal waviness of the wall, mm, `A` in
     /// `A·sin(2π·x/λ)`. Default 0 (none).
     pub wall_wave_amplitude_mm: f32,
-    /// Wavelength `λ` of the waviness, mm. Default 2000.
+    /// Wavelength `λ` of the waviness, mm, at least 1. Default 2000.
     pub wall_wave_length_mm: f32,
     /// RMS roughness of the wall, mm: a random profile with a Gaussian
     /// correlation, drawn from the scenario's `seed` (every run meets the
     /// same wall). Default 0 (smooth).
     pub wall_roughness_mm: f32,
-    /// Correlation length of the roughness, mm. Default 200.
+    /// Correlation length of the roughness, mm, at least 1. Default 200.
     pub wall_roughness_length_mm: f32,
     /// A second wall on the robot's other side, making a corridor
     /// (`[sonar.opposite_wall]`). Default: none.
@@ -749,9 +749,9 @@ impl WallKeyValues<'_> {
                     "finite [x_mm, angle_deg] pairs, x ascending, each turn and the direction after it within ±45°",
                 ),
                 "wave_amplitude_mm" => (keys.wave_amplitude_mm, "zero or positive"),
-                "wave_length_mm" => (keys.wave_length_mm, "positive"),
+                "wave_length_mm" => (keys.wave_length_mm, "at least 1"),
                 "roughness_mm" => (keys.roughness_mm, "zero or positive"),
-                _ => (keys.roughness_length_mm, "positive"),
+                _ => (keys.roughness_length_mm, "at least 1"),
             };
             invalid(key, format!("must be {rule}"))
         })?;

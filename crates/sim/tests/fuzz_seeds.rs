@@ -17,7 +17,7 @@ fn parse(name: &str) -> Result<Scenario, ScenarioError> {
 }
 
 /// Seeds the parser accepts.
-const ACCEPTED: [&str; 9] = [
+const ACCEPTED: [&str; 10] = [
     "seed_default",
     "seed_empty",
     "seed_doc_example",
@@ -27,6 +27,7 @@ const ACCEPTED: [&str; 9] = [
     "seed_every_option",
     "seed_dotted_and_inline",
     "seed_faults",
+    "seed_unseen_plant",
 ];
 
 /// Seeds the parser refuses, with the key the error names (empty for a
@@ -89,6 +90,8 @@ fn the_accepted_seeds_parse_and_round_trip() {
     let every = parse("seed_every_option").unwrap();
     assert!(every.plant.icr_offset_mm.is_some() && every.drive.c_r.is_some());
     assert_eq!(parse("seed_dotted_and_inline").unwrap().drive.runs, 1);
+    let unseen = parse("seed_unseen_plant").unwrap().plant_config().unwrap();
+    assert!(unseen.sonar.opposite_wall.is_some() && unseen.speed_slip.per_mm_s.right > 0.0);
     let faults = parse("seed_faults").unwrap().faults_config().unwrap();
     assert!(faults.power_cut_at.is_some() && !faults.none());
 }

@@ -47,7 +47,8 @@
 //! `t = (D − p_y)/d_y`. Otherwise the beam is marched from its origin in
 //! steps short enough that the wall cannot be crossed twice within one
 //! (the beam advances at most a quarter of the shape's shortest feature
-//! along the wall per step) until `g` changes sign, and the crossing is
+//! along the wall per step, and takes at most [`MAX_MARCH`] steps) until `g`
+//! changes sign, and the crossing is
 //! then refined by the Illinois variant of regula falsi to 1 µm. The
 //! incidence angle `α` is the angle between the beam and the wall's
 //! normal `(−f', 1)/√(1 + f'²)` at the hit:
@@ -68,6 +69,14 @@ pub const MIN_RADIUS_MM: f32 = 1000.0;
 /// Largest accepted `|δ|` of one kink and `|ψ|` of the wall's direction
 /// after any kink, rad (45°).
 pub const MAX_KINK_RAD: f32 = core::f32::consts::FRAC_PI_4;
+
+/// Shortest accepted wavelength and roughness correlation length, mm
+/// (a sonar's own wavelength is 8.6 mm at 40 kHz).
+pub const MIN_FEATURE_MM: f32 = 1.0;
+
+/// Most steps of the beam search: a beam that needs more (one grazing a
+/// finely rough wall) is taken to meet no wall.
+pub const MAX_MARCH: u32 = 1024;
 
 /// Sinusoids in a roughness profile.
 pub const ROUGHNESS_MODES: usize = 16;
@@ -125,11 +134,12 @@ pub struct WallShape {
     pub kinks: [Option<Kink>; MAX_KINKS],
     /// Amplitude `A` of the sinusoidal waviness, mm (0 = none).
     pub wave_amplitude_mm: f32,
-    /// Wavelength `λ` of the waviness, mm.
+    /// Wavelength `λ` of the waviness, mm, at least [`MIN_FEATURE_MM`].
     pub wave_length_mm: f32,
     /// RMS `σ` of the roughness, mm (0 = smooth).
     pub roughness_mm: f32,
-    /// Correlation length `ℓ` of the roughness, mm.
+    /// Correlation length `ℓ` of the roughness, mm, at least
+    /// [`MIN_FEATURE_MM`].
     pub roughness_length_mm: f32,
     /// Seed of the roughness profile's phases.
     pub roughness_seed: u64,
@@ -162,7 +172,8 @@ impl WallShape {
     /// The name of the first field that is not physical: `radius_mm` (not
     /// finite, or nonzero below [`MIN_RADIUS_MM`]), `kinks` (not finite, not
     /// ascending, or turning beyond [`MAX_KINK_RAD`]), `wave_amplitude_mm`,
-    /// `wave_length_mm`, `roughness_mm`, `roughness_length_mm`.
+    /// `wave_length_mm`, `roughness_mm`, `roughness_length_mm` (the lengths
+    /// below [`MIN_FEATURE_MM`]).
     pub fn validate(&self) -> Result<(), &'static str> {
         let r = self.radius_mm;
         if !r.is_finite() || (r != 0.0 && libm::fabsf(r) < MIN_RADIUS_MM) {
@@ -179,7 +190,7 @@ impl WallShape {
             last = k.at_mm;
         }
         let non_negative = |x: f32| x.is_finite() && x >= 0.0;
-        let positive = |x: f32| x.is_finite() && x > 0.0;
+        let positive = |x: f32| x.is_finite() && x >= MIN_FEATURE_MM;
         if !non_negative(self.wave_amplitude_mm) {
             return Err("wave_amplitude_mm");
         }
@@ -399,8 +410,16 @@ impl Wall {
         }
         let mut bracket = None;
         let mut t = 0.0_f32;
-        while t < max_range_mm {
-            t = (t + step).min(max_range_mm);
+        for _ in 0..MAX_MARCH {
+            if t >= max_range_mm {
+                break;
+            }
+            let next = (t + step).min(max_range_mm);
+            if next <= t {
+                // The step is below f32's resolution out here.
+                return None;
+            }
+            t = next;
             match g(t) {
                 Some(gt) if gt >= 0.0 => {
                     bracket = Some((t, gt));
@@ -715,10 +734,34 @@ mod tests {
         );
         assert_eq!(
             bad(WallShape {
+                roughness_length_mm: 0.5,
+                ..WallShape::STRAIGHT
+            }),
+            "roughness_length_mm"
+        );
+        assert_eq!(
+            bad(WallShape {
                 roughness_mm: -1.0,
                 ..WallShape::STRAIGHT
             }),
             "roughness_mm"
         );
+    }
+
+    /// However fine the wall and far the search, a beam's search ends: a
+    /// grazing beam on a 1 mm-rough wall either finds it or gives up.
+    #[test]
+    fn every_search_ends() {
+        let w = wall(WallShape {
+            roughness_mm: 0.5,
+            roughness_length_mm: MIN_FEATURE_MM,
+            ..WallShape::STRAIGHT
+        });
+        for angle in [1.5_f32, 1.2, 0.3] {
+            let _ = w.cast((0.0, 0.0), beam(angle), 1e30);
+        }
+        // Near the normal it is found as on any wall.
+        let hit = w.cast((0.0, 0.0), beam(0.01), 4000.0).unwrap();
+        assert!((hit.range_mm - D).abs() < 3.0, "{hit:?}");
     }
 }
