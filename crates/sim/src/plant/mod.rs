@@ -14,7 +14,8 @@
 //! | tracks | effective sprocket radii `r_L`, `r_R`; force-dependent longitudinal slip | [`terrain`] |
 //! | turning | ICR expansion χ and body ICR offset (lateral skid) | [`terrain`], [`body`] |
 //! | encoders | integer counts per sprocket revolution | [`encoder`] |
-//! | wall and sonars | perpendicular ranges with noise, alternating schedule, dropouts, spurious echoes | [`sonar`] |
+//! | walls | straight, curved, piecewise, wavy, rough; one side or a corridor | [`wall`] |
+//! | sonars | exact beam ranges with noise, alternating schedule, dropouts, spurious echoes, speed of sound, mounting errors, specular loss | [`sonar`] |
 //!
 //! # Assumptions (the paper does not give these)
 //!
@@ -29,6 +30,7 @@ pub mod drive;
 pub mod encoder;
 pub mod sonar;
 pub mod terrain;
+pub mod wall;
 
 use core::num::NonZeroU64;
 
@@ -42,8 +44,12 @@ use crosstrack_hal::orientation::Ping;
 pub use crosstrack_dg96::bridge::message::Truth;
 pub use crosstrack_sonar::{Mounting, WallSide};
 pub use drive::DriveParams;
-pub use sonar::{SonarConfig, range_noise_for_heading};
-pub use terrain::Terrain;
+pub use sonar::{
+    OppositeWall, SPEED_OF_SOUND_20C_MM_S, SonarConfig, range_noise_for_heading,
+    speed_of_sound_mm_s,
+};
+pub use terrain::{SpeedSlip, Terrain};
+pub use wall::{Kink, WallShape};
 
 use drive::{DriveLoop, LoadNoise};
 use encoder::Encoder;
@@ -104,6 +110,8 @@ pub struct PlantConfig {
     pub mass_kg: f32,
     /// The ground.
     pub terrain: Terrain,
+    /// Slip beyond the force model: its speed and acceleration terms.
+    pub speed_slip: SpeedSlip,
     /// Load disturbances.
     pub load: LoadConfig,
     /// Encoder counts per sprocket revolution (after 4× decoding).
@@ -117,7 +125,8 @@ pub struct PlantConfig {
 impl Default for PlantConfig {
     /// The paper's ANDROS: `K_L = 7.608e-3`, `K_R = 7.458e-3` rad/s per mm/s,
     /// `τ = 0.1 s`, radii 146 and 146.438 mm (`C_R = 1.003`), gauge 600 mm,
-    /// 317.5 kg, concrete, default loads, encoders and sonars, 1 ms step.
+    /// 317.5 kg, concrete with force-only slip, default loads, encoders and
+    /// sonars, 1 ms step.
     fn default() -> Self {
         Self {
             input: DriveInput::SpeedCommand,
@@ -138,6 +147,7 @@ impl Default for PlantConfig {
             gauge_mm: 600.0,
             mass_kg: 3115.0 / G,
             terrain: Terrain::CONCRETE,
+            speed_slip: SpeedSlip::default(),
             load: LoadConfig::default(),
             encoder_counts_per_rev: 120_000,
             sonar: SonarConfig::default(),
@@ -170,6 +180,9 @@ impl PlantConfig {
         pos(self.gauge_mm, "gauge_mm")?;
         pos(self.mass_kg, "mass_kg")?;
         self.terrain.validate().map_err(Error::InvalidParameter)?;
+        self.speed_slip
+            .validate()
+            .map_err(Error::InvalidParameter)?;
         let l = &self.load;
         if !(l.constant_n.is_finite() && l.random_std_n.is_finite() && l.random_std_n >= 0.0) {
             return Err(Error::InvalidParameter("load"));
@@ -201,18 +214,65 @@ impl PlantConfig {
         0.5 * self.mass_kg * G
     }
 
-    /// The compensation gain the plant calls for: `C_R/C_L` that makes the
-    /// ground speeds equal in steady straight driving,
-    /// `r_R·(1 − i_R)/(r_L·(1 − i_L))`, with each track's slip at its mean
-    /// force (rolling resistance plus its constant extra load).
+    /// The compensation gain the plant calls for in slow steady straight
+    /// driving: [`Self::c_r_at`] in the limit of zero speed, where only the
+    /// force slip counts. With force-only slip (the default) it is the
+    /// gain at every speed.
     #[must_use]
     pub fn c_r_true(&self) -> f32 {
+        self.c_r_at(0.0)
+    }
+
+    /// The compensation gain the plant calls for in steady straight driving
+    /// at `speed_mm_s`: the ratio `v_R/v_L` of the tread ground speeds with
+    /// both sprockets at `ω = speed/r_nominal` (what the identifier
+    /// measures with `C_R = 1` in force, and the `C_R/C_L` that makes the
+    /// ground speeds equal), `r·ω·(1 − i)` on each side with the slip at
+    /// its mean force (rolling resistance plus its constant extra load)
+    /// and its speed term (see [`terrain`]).
+    #[must_use]
+    pub fn c_r_at(&self, speed_mm_s: f32) -> f32 {
         let n = self.normal_load_n();
         let rolling = self.terrain.rolling_resistance * n;
-        let slip = |extra: f32| self.terrain.slip(rolling + extra, n);
-        let l = self.radius_mm.left * (1.0 - slip(self.load.constant_n.left));
-        let r = self.radius_mm.right * (1.0 - slip(self.load.constant_n.right));
+        let omega = speed_mm_s / self.nominal_radius_mm;
+        let ground = |r: f32, extra: f32, c_v: f32| {
+            let v = r * omega;
+            let slip = terrain::total_slip(self.terrain.slip(rolling + extra, n), c_v, 0.0, v, 0.0);
+            // At zero speed the ratio of the speeds is that of r·(1 − i).
+            r * (1.0 - slip)
+        };
+        let l = ground(
+            self.radius_mm.left,
+            self.load.constant_n.left,
+            self.speed_slip.per_mm_s.left,
+        );
+        let r = ground(
+            self.radius_mm.right,
+            self.load.constant_n.right,
+            self.speed_slip.per_mm_s.right,
+        );
         r / l
+    }
+
+    /// The plant's effective (ICR-expanded) gauge `χ·b`, mm: the heading
+    /// turns by `(d_R − d_L)/(χ·b)` for tread ground distances `d`.
+    #[must_use]
+    pub fn gauge_true_mm(&self) -> f32 {
+        self.terrain.icr_expansion * self.gauge_mm
+    }
+
+    /// The effective gauge on the encoders' scale, mm: `χ·b/(1 − i)`, with
+    /// `i` the slip of a track working against rolling resistance alone.
+    /// In steady motion, straight or turning on the spot, the heading turns
+    /// by the encoders' track-travel difference over this (slip shortens
+    /// both treads' travel alike), so it is the gauge that odometry and an
+    /// identifier fed encoder speeds must use: 0.5 % above `χ·b` on
+    /// concrete, 8.7 % on sand.
+    #[must_use]
+    pub fn encoder_gauge_mm(&self) -> f32 {
+        let n = self.normal_load_n();
+        let slip = self.terrain.slip(self.terrain.rolling_resistance * n, n);
+        self.gauge_true_mm() / (1.0 - slip)
     }
 
     /// Encoder counts per mm of track at the nominal radius.
@@ -259,6 +319,10 @@ struct TrackInput {
     radius_mm: f32,
     command: f32,
     constant_load_n: f32,
+    /// `c_v`, s/mm.
+    speed_slip: f32,
+    /// `c_a`, s²/mm.
+    accel_slip: f32,
 }
 
 impl Track {
@@ -281,7 +345,22 @@ impl Track {
         let v1 = self.drive.omega * input.radius_mm;
         let accel_m_s2 = 1e-3 * (v1 - v0) / step_s;
         self.force = load + 0.5 * c.mass_kg * accel_m_s2;
-        self.slip = c.terrain.slip(self.force, n);
+        let accel_mm_s2 = (v1 - v0) / step_s;
+        // A track slips back when it drives (its force along its motion) and
+        // is dragged ahead when it brakes: the sign of F·ω, in reverse too.
+        let slip = c.terrain.slip(self.force, n);
+        let (force_slip, accel_along) = if step.angle_rad < 0.0 {
+            (-slip, -accel_mm_s2)
+        } else {
+            (slip, accel_mm_s2)
+        };
+        self.slip = terrain::total_slip(
+            force_slip,
+            input.speed_slip,
+            input.accel_slip,
+            v1,
+            accel_along,
+        );
         self.encoder.advance(step.angle_rad);
         let d = input.radius_mm * step.angle_rad * (1.0 - self.slip);
         self.ground_speed = d / step_s;
@@ -307,6 +386,7 @@ mod stream {
     pub(super) const LOAD_RIGHT: u64 = 2;
     pub(super) const SONAR_NOISE: u64 = 3;
     pub(super) const SONAR_FAULTS: u64 = 4;
+    pub(super) const SONAR_SPECULAR: u64 = 5;
 }
 
 impl Plant {
@@ -352,6 +432,7 @@ impl Plant {
                 Instant::ZERO,
                 Rng::substream(seed, stream::SONAR_NOISE),
                 Rng::substream(seed, stream::SONAR_FAULTS),
+                Rng::substream(seed, stream::SONAR_SPECULAR),
             ),
         })
     }
@@ -402,6 +483,8 @@ impl Plant {
             radius_mm: side(&c.radius_mm),
             command: side(&self.command),
             constant_load_n: side(&c.load.constant_n),
+            speed_slip: side(&c.speed_slip.per_mm_s),
+            accel_slip: side(&c.speed_slip.per_mm_s2),
         };
         let left = input(|t| t.left);
         let right = input(|t| t.right);
@@ -493,15 +576,31 @@ impl Plant {
         self.sonars.overruns
     }
 
-    /// The perpendicular distance of each sensor to the wall now, mm, and
-    /// whether the wall is inside its beam (the truth behind the pings).
+    /// Where each sensor's beam (front as `left`, rear as `right`) meets a
+    /// wall now — the range along the beam, mm, and the incidence angle,
+    /// rad — without noise, scale or losses (the truth behind the pings);
+    /// `None` when it meets none.
     #[must_use]
-    pub fn sonar_truth(&self) -> Tracks<(f32, bool)> {
+    pub fn sonar_truth(&self) -> Tracks<Option<wall::Hit>> {
         use crosstrack_hal::orientation::SonarId;
         Tracks::new(
             self.sonars.geometry(self.body.pose, SonarId::Front),
             self.sonars.geometry(self.body.pose, SonarId::Rear),
         )
+    }
+
+    /// Turns the sonar pair to look at `side` of the body (the mounting
+    /// mirrored: a pair on a turret, or a second pair on the other side),
+    /// e.g. to see the same wall on the way back of an out-and-back run. The
+    /// controller's estimator must be told as well.
+    pub fn set_sonar_facing(&mut self, side: WallSide) {
+        self.sonars.set_facing(side);
+    }
+
+    /// The side of the body the sonar pair looks at.
+    #[must_use]
+    pub const fn sonar_facing(&self) -> WallSide {
+        self.sonars.facing()
     }
 
     /// The physics step, s.
