@@ -33,7 +33,13 @@
 //! runs = 10
 //! ```
 //!
-//! Every other key of each section is documented on its field below.
+//! Every other key of each section is documented on its field below; the
+//! reference of every key — unit, allowed range, default, meaning — is the
+//! table in [`keys`] (printed by `crosstrack scenario --defaults`, and
+//! `docs/scenario.md`, which a test keeps equal to it).
+
+pub mod introspect;
+pub mod keys;
 
 use std::fmt;
 use std::string::{String, ToString};
@@ -348,6 +354,10 @@ pub struct IdentifySection {
     /// speeds, immune to drive-loop droop) or `"reference"` (from the
     /// commands, as the paper writes Eq. 8).
     pub model_input: String,
+    /// Whether an identification that gives no usable `C_R` (nothing
+    /// identified, or too uncertain to store: the runs then use `C_R = 1`)
+    /// makes the run fail (exit status 1 of `crosstrack run`).
+    pub required: bool,
 }
 
 impl Default for IdentifySection {
@@ -372,6 +382,7 @@ impl Default for IdentifySection {
             min_time_s: s.min_identification.as_secs_f32(),
             model_input: "measured".to_string(),
             rls_heading_diffusion: 1e-8,
+            required: true,
         }
     }
 }
@@ -584,7 +595,19 @@ impl Scenario {
     /// # Errors
     /// [`ScenarioError::Invalid`] naming the first bad key.
     pub fn validate(&self) -> Result<(), ScenarioError> {
-        self.plant_config()?;
+        keys::check(self)?;
+        let c_r_true = self.plant_config()?.c_r_true();
+        let range = self.supervisor_config()?.c_r_range;
+        if !(c_r_true >= range.min && c_r_true <= range.max) {
+            return Err(invalid(
+                "plant.r_r_mm",
+                format!(
+                    "with plant.r_l_mm = {} mm and plant.r_r_mm = {} mm the true C_R is {c_r_true:.5}, \
+                     outside [{}, {}], the range the identifier searches and the controller compensates",
+                    self.plant.r_l_mm, self.plant.r_r_mm, range.min, range.max
+                ),
+            ));
+        }
         self.stack_level()?;
         self.drive_mode()?;
         self.identifier_kind()?;
@@ -1058,6 +1081,60 @@ runs = 10
         // Zero still means no burn-in and no minimum time.
         let s = Scenario::from_toml("[identify]\nmrac_burn_in_s = 0.0\nmin_time_s = 0.0").unwrap();
         assert_eq!(Scenario::from_toml(&s.to_toml().unwrap()).unwrap(), s);
+    }
+
+    /// The implausible values a new user ran with exit 0 (issue 13): each
+    /// is refused with its key, its value and the allowed range.
+    #[test]
+    fn implausible_values_are_refused_with_their_range() {
+        for (text, key, shown) in [
+            (
+                "[plant]\ngauge_mm = 1e30",
+                "plant.gauge_mm",
+                "1e30 is outside its allowed range [50, 5000] mm",
+            ),
+            (
+                "[plant]\nmass_kg = 1e-30",
+                "plant.mass_kg",
+                "1e-30 is outside its allowed range [1, 20000] kg",
+            ),
+            (
+                "[controller]\nkp = 1e30",
+                "controller.kp",
+                "1e30 is outside its allowed range [0, 100]",
+            ),
+            (
+                "[controller]\nperiod_ms = 0.001",
+                "controller.period_ms",
+                "0.001 is outside its allowed range [1, 1000] ms",
+            ),
+            (
+                "[sonar]\nnoise_deg = 100",
+                "sonar.noise_deg",
+                "100.0 is outside its allowed range [0, 10] deg",
+            ),
+            (
+                "[drive]\nruns = 10000000",
+                "drive.runs",
+                "10000000 is outside its allowed range [1, 1e6]",
+            ),
+            (
+                "[plant]\nr_r_mm = 300.0",
+                "plant.r_r_mm",
+                "the true C_R is 2.05",
+            ),
+        ] {
+            let msg = Scenario::from_toml(text).unwrap_err().to_string();
+            assert!(
+                msg.contains(&format!("`{key}`")) && msg.contains(shown),
+                "{text:?} → {msg}"
+            );
+        }
+        // The ends of a range are values too.
+        assert!(
+            Scenario::from_toml("[plant]\ngauge_mm = 5000.0\n[controller]\ngauge_mm = 5000.0")
+                .is_ok()
+        );
     }
 
     #[test]
