@@ -16,6 +16,8 @@
 
 #[cfg(feature = "std")]
 mod bridged;
+#[cfg(feature = "std")]
+pub mod budget;
 pub mod devices;
 pub mod emulation;
 #[cfg(feature = "std")]

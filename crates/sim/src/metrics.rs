@@ -174,6 +174,11 @@ pub struct IdentificationMetrics {
     pub max_abs_orientation_error_deg: f64,
     /// Mean |orientation error| after the first 10 s, degrees (Fig. 11).
     pub mean_abs_orientation_error_deg: f64,
+    /// Whether the identified `C_R` was certain enough to store (its std
+    /// at most `crosstrack_executive::calibration::STORE_MAX_C_R_STD`), so
+    /// that the straight runs drive with it; `false`: nothing usable was
+    /// identified and they drive with `C_R = 1`.
+    pub usable: bool,
 }
 
 /// One straight run.
@@ -244,7 +249,9 @@ pub enum Phase {
 /// One control period of the trace. Every signal, in the units of its name.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct TraceRow {
-    /// Time since the start of the scenario, s.
+    /// Time on the phase's clock, s: it starts at 0 for the identification
+    /// phase and again for each straight run (each run is a new plant;
+    /// `phase` and `run` tell them apart).
     pub t_s: f64,
     /// Phase.
     pub phase: Phase,
@@ -360,6 +367,17 @@ c_r_instant,c_r_std,c_r_in_force,mode,slip_l,slip_r,action,faults";
             self.action,
             self.faults,
         )
+    }
+}
+
+/// A trace that keeps nothing: every row handed to it is dropped (a run
+/// whose trace is not wanted, `crosstrack run --no-trace`).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Discard;
+
+impl<T> Extend<T> for Discard {
+    fn extend<I: IntoIterator<Item = T>>(&mut self, rows: I) {
+        rows.into_iter().for_each(drop);
     }
 }
 

@@ -385,38 +385,75 @@ pub(crate) fn supervisor(
     .map_err(|e| invalid_config("drive.c_r", &e))
 }
 
-/// Runs `scenario` (already validated by [`Scenario::from_toml`]).
+/// Runs `scenario` (already validated by [`Scenario::from_toml`]) and
+/// returns its metrics with the whole trace.
 ///
 /// # Errors
 /// [`RunError`] for an invalid scenario or a failed simulation.
 pub fn run(scenario: &Scenario) -> Result<Outcome, RunError> {
-    scenario.validate()?;
     let mut trace = Vec::new();
+    let metrics = run_into(scenario, &mut trace)?;
+    Ok(Outcome { metrics, trace })
+}
+
+/// Runs `scenario`, handing every trace row to `trace` in order as it is
+/// made (the identification phase period by period, the straight runs one
+/// after the other), so that a caller can stream the trace to disk instead
+/// of holding it. The runs are simulated in parallel a batch at a time
+/// ([`RUN_BATCH`] per thread), so at most that many runs' rows are held.
+///
+/// # Errors
+/// [`RunError`] for an invalid scenario or a failed simulation.
+pub fn run_into(
+    scenario: &Scenario,
+    trace: &mut impl Extend<TraceRow>,
+) -> Result<Metrics, RunError> {
+    scenario.validate()?;
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         Some(on_stack!(scenario, scenario.seed, |st| {
-            identification_phase(scenario, st, &mut trace, &mut memory)
+            identification_phase(scenario, st, trace, &mut memory)
         })?)
     } else {
         None
     };
     let c_r = c_r_used(scenario, &memory, Instant::ZERO)?;
-    let results: Vec<Phase> = (0..scenario.drive.runs)
-        .into_par_iter()
-        .map(|run| {
-            let mut rows = Vec::new();
-            let seed = run_seed(scenario.seed, run);
-            let (metrics, faults) = on_stack!(scenario, seed, |st| drive_phase(
-                scenario, st, run, &memory, &mut rows
-            ))?;
-            Ok((metrics, faults, rows))
-        })
-        .collect::<Result<_, RunError>>()?;
-    outcome(scenario, identified, c_r, results, trace)
+    let batch = u32::try_from(rayon::current_num_threads().saturating_mul(RUN_BATCH))
+        .unwrap_or(u32::MAX)
+        .max(1);
+    let mut results = Vec::new();
+    let mut first = 0;
+    while first < scenario.drive.runs {
+        let last = first.saturating_add(batch).min(scenario.drive.runs);
+        let phases: Vec<Phase> = (first..last)
+            .into_par_iter()
+            .map(|run| {
+                let mut rows = Vec::new();
+                let seed = run_seed(scenario.seed, run);
+                let (metrics, faults) = on_stack!(scenario, seed, |st| drive_phase(
+                    scenario, st, run, &memory, &mut rows
+                ))?;
+                Ok((metrics, faults, rows))
+            })
+            .collect::<Result<_, RunError>>()?;
+        for (metrics, faults, rows) in phases {
+            trace.extend(rows);
+            results.push((metrics, faults));
+        }
+        first = last;
+    }
+    metrics(scenario, identified, c_r, results)
 }
+
+/// Straight runs simulated at once per worker thread by [`run_into`]: the
+/// rows of `threads × RUN_BATCH` runs are held before they are handed on.
+pub const RUN_BATCH: usize = 2;
 
 /// One straight run's metrics, injected faults and trace.
 type Phase = (RunMetrics, FaultMetrics, Vec<TraceRow>);
+
+/// One straight run's metrics and injected faults.
+type RunResult = (RunMetrics, FaultMetrics);
 
 /// Runs `scenario` with the controller here and the robot behind `client`:
 /// an emulator (`crosstrack emulate`) serving the same scenario's `[plant]`
@@ -433,6 +470,21 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     scenario: &Scenario,
     client: crosstrack_dg96::bridge::host::BridgeClient<T>,
 ) -> Result<Outcome, RunError> {
+    let mut trace = Vec::new();
+    let metrics = run_bridged_into(scenario, client, &mut trace)?;
+    Ok(Outcome { metrics, trace })
+}
+
+/// [`run_bridged`], handing every trace row to `trace` as it is made (see
+/// [`run_into`]).
+///
+/// # Errors
+/// As [`run_bridged`].
+pub fn run_bridged_into<T: std::io::Read + std::io::Write>(
+    scenario: &Scenario,
+    client: crosstrack_dg96::bridge::host::BridgeClient<T>,
+    trace: &mut impl Extend<TraceRow>,
+) -> Result<Metrics, RunError> {
     use crate::bridged::{BridgedStack, prepare};
     scenario.validate()?;
     let config = scenario.plant_config()?;
@@ -447,16 +499,10 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     );
     prepare(&mut client, config.sonar.mounting.baseline_mm)?;
     let client = RefCell::new(client);
-    let mut trace = Vec::new();
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         let stack = BridgedStack::new(&client, &config, scenario.seed)?;
-        Some(identification_phase(
-            scenario,
-            &stack,
-            &mut trace,
-            &mut memory,
-        )?)
+        Some(identification_phase(scenario, &stack, trace, &mut memory)?)
     } else {
         None
     };
@@ -464,14 +510,12 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     let mut results = Vec::new();
     for run in 0..scenario.drive.runs {
         let stack = BridgedStack::new(&client, &config, run_seed(scenario.seed, run))?;
-        let mut rows = Vec::new();
-        let (metrics, faults) = drive_phase(scenario, &stack, run, &memory, &mut rows)?;
-        results.push((metrics, faults, rows));
+        results.push(drive_phase(scenario, &stack, run, &memory, trace)?);
     }
-    let mut outcome = outcome(scenario, identified, c_r, results, trace)?;
-    outcome.metrics.faults.injected.link_bits_flipped =
+    let mut metrics = metrics(scenario, identified, c_r, results)?;
+    metrics.faults.injected.link_bits_flipped =
         client.into_inner().into_inner().counts().bits_flipped;
-    Ok(outcome)
+    Ok(metrics)
 }
 
 /// The identification phase's metrics and the calibration the supervisor
@@ -500,14 +544,13 @@ fn c_r_used(scenario: &Scenario, memory: &Memory, now: Instant) -> Result<f64, S
     })
 }
 
-/// `metrics.json` and the whole trace, from the phases' results.
-fn outcome(
+/// `metrics.json`, from the phases' results.
+fn metrics(
     scenario: &Scenario,
     identified: Option<(Identified, FaultMetrics)>,
     c_r_used: f64,
-    results: Vec<Phase>,
-    mut trace: Vec<TraceRow>,
-) -> Result<Outcome, RunError> {
+    results: Vec<RunResult>,
+) -> Result<Metrics, RunError> {
     let mut fault_metrics = FaultMetrics::default();
     let (identification, calibration) = match identified {
         Some(((m, c), faults)) => {
@@ -517,31 +560,27 @@ fn outcome(
         None => (None, None),
     };
     let mut runs = Vec::with_capacity(results.len());
-    for (metrics, faults, rows) in results {
+    for (metrics, faults) in results {
         runs.push(metrics);
         fault_metrics.add(&faults);
-        trace.extend(rows);
     }
     let summary = Summary::of(&runs);
-    Ok(Outcome {
-        metrics: Metrics {
-            c_r_true: f64::from(scenario.plant_config()?.c_r_true()),
-            c_r_identified: calibration.map(|c| f64::from(c.c_r())),
-            c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
-            c_r_used,
-            identification,
-            runs,
-            summary,
-            faults: fault_metrics,
-        },
-        trace,
+    Ok(Metrics {
+        c_r_true: f64::from(scenario.plant_config()?.c_r_true()),
+        c_r_identified: calibration.map(|c| f64::from(c.c_r())),
+        c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
+        c_r_used,
+        identification,
+        runs,
+        summary,
+        faults: fault_metrics,
     })
 }
 
 /// The identification phase on the scenario's stack.
 fn identify_phase_on_stack(
     scenario: &Scenario,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
 ) -> Result<Identified, RunError> {
     on_stack!(scenario, scenario.seed, |st| identification_phase(
         scenario,
@@ -559,7 +598,7 @@ fn identify_phase_on_stack(
 /// [`RunError`].
 pub fn identify_only(scenario: &Scenario) -> Result<Identified, RunError> {
     scenario.validate()?;
-    identify_phase_on_stack(scenario, &mut Vec::new())
+    identify_phase_on_stack(scenario, &mut crate::metrics::Discard)
 }
 
 /// The seed of straight run `run` (the identification phase uses `seed`).
@@ -612,7 +651,7 @@ impl Clock {
 pub(crate) fn identification_phase<S: Stack>(
     s: &Scenario,
     stack: &S,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
     memory: &mut Memory,
 ) -> Result<(Identified, FaultMetrics), RunError> {
     let seed = s.seed;
@@ -641,7 +680,7 @@ pub(crate) fn identification_phase<S: Stack>(
             n_err = n_err.saturating_add(1); // a tick count: cannot reach u32::MAX
         }
         let along = truth.pose.x_mm;
-        trace.push(row(
+        trace.extend(Some(row(
             s,
             clock.secs(),
             TracePhase::Identify,
@@ -651,7 +690,7 @@ pub(crate) fn identification_phase<S: Stack>(
             &exec,
             &path,
             along,
-        ));
+        )));
         clock.advance(stack)?;
     }
     let Control::Hybrid(sup) = exec.control_mut() else {
@@ -664,12 +703,13 @@ pub(crate) fn identification_phase<S: Stack>(
         Event::Fixed { calibration, .. } => calibration,
         _ => None,
     };
-    if let Some(c) = calibration.filter(|c| {
+    let usable = calibration.filter(|c| {
         crosstrack_executive::calibration::worth_storing(
             c,
             crosstrack_executive::calibration::STORE_MAX_C_R_STD,
         )
-    }) {
+    });
+    if let Some(c) = usable {
         // The robot's memory: stored once, read back by every run.
         let record = crosstrack_executive::calibration::record(
             &c,
@@ -699,6 +739,7 @@ pub(crate) fn identification_phase<S: Stack>(
                 } else {
                     0.0
                 },
+                usable: usable.is_some(),
             },
             calibration,
         ),
@@ -730,7 +771,7 @@ pub(crate) fn drive_phase<S: Stack>(
     stack: &S,
     run: u32,
     memory: &Memory,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
 ) -> Result<(RunMetrics, FaultMetrics), RunError> {
     let seed = run_seed(s.seed, run);
     let c_r = c_r_used(s, memory, stack.truth()?.at)?;
@@ -785,7 +826,7 @@ pub(crate) fn drive_phase<S: Stack>(
             diff_sum += f64::from(report.measured_mm_s.difference());
             diff_n = diff_n.saturating_add(1); // a tick count: cannot reach u32::MAX
         }
-        trace.push(row(
+        trace.extend(Some(row(
             s,
             clock.secs(),
             TracePhase::Drive,
@@ -795,7 +836,7 @@ pub(crate) fn drive_phase<S: Stack>(
             &exec,
             &path,
             progress,
-        ));
+        )));
         let stopped =
             !go && report.measured_mm_s.max_abs() < 0.5 && report.command_mm_s.max_abs() < 0.5;
         clock.advance(stack)?;
