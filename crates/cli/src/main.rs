@@ -6,47 +6,113 @@
 //!   the robot behind a serial bridge;
 //! * `crosstrack emulate SCENARIO.toml --link PATH` — serves the emulated
 //!   robot on a pseudo-terminal linked at PATH;
+//! * `crosstrack soak --hours H` — hours of robot time under random faults;
 //! * `crosstrack paper [--out DIR]` — the paper's experiments, figures and a
-//!   report beside the paper's numbers.
+//!   report beside the paper's numbers;
+//! * `crosstrack scenario --defaults` — the complete default scenario, with
+//!   units, ranges and meanings;
+//! * `crosstrack export --ros FILE` — a calibration as ROS 2
+//!   `diff_drive_controller` parameters.
+//!
+//! Exit status: 0 success, 1 a job that failed or whose checks failed,
+//! 2 bad usage or bad input ([`exit`]; `docs/outputs.md`).
 
 mod emulate;
+mod exit;
+mod export;
+mod interrupt;
 mod output;
 mod paper;
 mod plot;
+mod progress;
 mod run;
 mod soak;
 
+use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-use clap::{Parser, Subcommand};
+use clap::{Args, Parser, Subcommand};
+use crosstrack_sim::budget::Limits;
+use crosstrack_sim::scenario::Scenario;
+
+use exit::Error;
 
 #[derive(Parser)]
 #[command(
     name = "crosstrack",
     version,
-    about = "Hybrid cross-coupled / adaptive control of tracked robots: simulate, reproduce, emulate"
+    about = "Hybrid cross-coupled / adaptive control of tracked robots: simulate, reproduce, emulate",
+    after_help = "Exit status: 0 success; 1 the job failed or its checks failed (outputs are written); \
+                  2 bad usage or bad input (nothing ran).\nLogging: -v, -vv, or RUST_LOG (e.g. RUST_LOG=debug)."
 )]
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// No progress display, and only warnings and errors on standard error.
+    #[arg(short, long, global = true)]
+    quiet: bool,
+    /// More log output on standard error: -v progress notes, -vv details
+    /// (RUST_LOG, when set, takes precedence).
+    #[arg(short, long, global = true, action = clap::ArgAction::Count)]
+    verbose: u8,
+    /// Print the result summary as one JSON object on standard output.
+    #[arg(long, global = true)]
+    json: bool,
+}
+
+/// The limits a job must stay within (`docs/outputs.md`).
+#[derive(Args)]
+struct LimitArgs {
+    /// Largest job, hours of robot time (and physics steps: this many hours
+    /// at the default 1 ms step).
+    #[arg(long, value_name = "H", default_value_t = Limits::default().robot_hours)]
+    max_robot_hours: f64,
+    /// Largest trace.csv, MB.
+    #[arg(long, value_name = "MB", default_value_t = Limits::default().trace_mb)]
+    max_trace_mb: f64,
+    /// Most memory a job may hold, MB.
+    #[arg(long, value_name = "MB", default_value_t = Limits::default().memory_mb)]
+    max_memory_mb: f64,
+}
+
+impl LimitArgs {
+    fn limits(&self) -> Limits {
+        Limits {
+            robot_hours: self.max_robot_hours,
+            trace_mb: self.max_trace_mb,
+            memory_mb: self.max_memory_mb,
+        }
+    }
 }
 
 #[derive(Subcommand)]
 enum Command {
     /// Run one scenario and write metrics.json, trace.csv and plots.
     Run {
-        /// The scenario file (TOML; every key optional).
+        /// The scenario file (TOML; every key optional: `crosstrack scenario --defaults`).
         scenario: PathBuf,
-        /// Output directory (default: `out/<scenario name>`).
+        /// Output directory (default: `out/<scenario name>`); refused if it
+        /// exists and is not empty, unless --force.
         #[arg(long)]
         out: Option<PathBuf>,
+        /// Replace a non-empty --out (its old contents are removed).
+        #[arg(long)]
+        force: bool,
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
         /// Override the number of straight runs.
         #[arg(long)]
         runs: Option<u32>,
+        /// Write no trace.csv (Monte Carlo work).
+        #[arg(long)]
+        no_trace: bool,
+        /// Draw no plots.
+        #[arg(long)]
+        no_plots: bool,
+        #[command(flatten)]
+        limits: LimitArgs,
         /// Run the controller here against the emulated robot behind the serial
         /// bridge on this device (`crosstrack emulate`'s link; the runs are
         /// scored against its truth, so a real robot is refused: see
@@ -54,30 +120,28 @@ enum Command {
         #[arg(long, value_name = "DEVICE")]
         port: Option<String>,
         /// Baud rate of --port.
-        #[arg(long, default_value_t = 115_200, requires = "port")]
+        #[arg(long, default_value_t = 115_200, requires = "port",
+              value_parser = clap::value_parser!(u32).range(50..=4_000_000))]
         baud: u32,
-        /// No progress display.
-        #[arg(long)]
-        quiet: bool,
     },
     /// Serve the emulated robot (bridge, DG96, two HCTL-1100s, the plant and
     /// sonars of the scenario's `[plant]` and `[sonar]`) on a pseudo-terminal,
-    /// until interrupted.
+    /// until interrupted (Ctrl-C or SIGTERM remove the link).
     Emulate {
-        /// The scenario file (its `[plant]` and `[sonar]` sections are used).
+        /// The scenario file (its `[plant]` and `[sonar]` sections are used;
+        /// `[faults]` must be empty: faults are injected on the controller's side).
         scenario: PathBuf,
-        /// Where to put the symlink to the pseudo-terminal.
+        /// Where to put the symlink to the pseudo-terminal (refused if the
+        /// path exists, unless it is a stale link of a killed emulator).
         #[arg(long, value_name = "PATH")]
         link: PathBuf,
         /// Override the scenario's seed (the world before the first Reset).
         #[arg(long)]
         seed: Option<u64>,
-        /// No status display.
-        #[arg(long)]
-        quiet: bool,
     },
     /// Hours of robot time under a random fault schedule: missions of
-    /// identification and straight runs, every period checked.
+    /// identification and straight runs, every period checked (exit status 1
+    /// if an invariant is broken).
     Soak {
         /// A scenario for the robot and the missions (default: the paper's
         /// robot, two straight runs per mission).
@@ -88,85 +152,206 @@ enum Command {
         /// Output directory.
         #[arg(long, default_value = "out/soak")]
         out: PathBuf,
+        /// Replace a non-empty --out.
+        #[arg(long)]
+        force: bool,
         /// Override the scenario's seed.
         #[arg(long)]
         seed: Option<u64>,
-        /// No progress display.
-        #[arg(long)]
-        quiet: bool,
+        #[command(flatten)]
+        limits: LimitArgs,
     },
     /// Run all of the paper's experiments and write figures and a report.
     Paper {
         /// Output directory.
         #[arg(long, default_value = "out/paper")]
         out: PathBuf,
-        /// Seeds of the identifier-efficiency study.
+        /// Replace a non-empty --out.
+        #[arg(long)]
+        force: bool,
+        /// Seeds of the identifier-efficiency study (at least 2).
         #[arg(long, default_value_t = 100)]
         seeds: u64,
-        /// No progress display.
-        #[arg(long)]
-        quiet: bool,
     },
+    /// Scenario files: print the complete default scenario.
+    Scenario {
+        /// Print the default scenario, every key with its unit, allowed range
+        /// and meaning (redirect it to a file to start a scenario).
+        #[arg(long, required = true)]
+        defaults: bool,
+    },
+    /// Convert an identified calibration for another tool.
+    Export {
+        /// Write ROS 2 `diff_drive_controller` parameters (YAML, SI units)
+        /// from a calibration.json (`crosstrack calibrate`) or a metrics.json
+        /// (`crosstrack run`).
+        #[arg(long, value_name = "FILE", required = true)]
+        ros: PathBuf,
+        /// The scenario of the robot (its nominal radius and gauge; default:
+        /// the paper's robot).
+        #[arg(long)]
+        scenario: Option<PathBuf>,
+        /// The controller's name in the parameter file.
+        #[arg(long, default_value = "diff_drive_controller")]
+        controller: String,
+        /// Write here instead of standard output.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+}
+
+/// The log level from -q/-v, unless RUST_LOG says otherwise.
+fn init_logging(quiet: bool, verbose: u8) {
+    let level = match (quiet, verbose) {
+        (true, _) => log::LevelFilter::Warn,
+        (false, 0) => log::LevelFilter::Warn,
+        (false, 1) => log::LevelFilter::Info,
+        (false, _) => log::LevelFilter::Debug,
+    };
+    let mut b = env_logger::Builder::new();
+    b.filter_level(level)
+        .format_timestamp(None)
+        .format_target(false);
+    if let Ok(spec) = std::env::var("RUST_LOG") {
+        b.parse_filters(&spec);
+    }
+    let _ = b.try_init();
+}
+
+/// Prints a summary: one line of text, or one JSON object with `--json`.
+fn summary(json: bool, value: &serde_json::Value, text: &str) {
+    if json {
+        println!("{value}");
+    } else {
+        println!("{text}");
+    }
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let result = match cli.command {
+    init_logging(cli.quiet, cli.verbose);
+    if let Err(e) = interrupt::install() {
+        log::warn!("{e}");
+    }
+    let progress = !cli.quiet && std::io::stderr().is_terminal();
+    match command(cli.command, progress, cli.quiet, cli.json) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            e.code()
+        }
+    }
+}
+
+fn command(command: Command, progress: bool, quiet: bool, json: bool) -> Result<(), Error> {
+    match command {
         Command::Run {
             scenario,
             out,
+            force,
             seed,
             runs,
+            no_trace,
+            no_plots,
+            limits,
             port,
             baud,
-            quiet,
-        } => run::load(&scenario, seed, runs).and_then(|s| {
+        } => {
+            let s = run::load(&scenario, seed, runs)?;
             let out = out.unwrap_or_else(|| run::default_out(&scenario));
-            let robot = port
-                .as_deref()
-                .map_or(run::Robot::InProcess, |p| run::Robot::Port(p, baud));
-            let outcome = run::run_to(&s, &robot, &out, !quiet)?;
-            let m = &outcome.metrics;
-            println!("wrote {}", out.display());
-            println!(
-                "c_r_true {:.5}  c_r_identified {}  runs {}  max final position error {:.1} mm  max |orientation| {:.2} deg",
-                m.c_r_true,
-                m.c_r_identified.map_or("null".to_string(), |c| format!("{c:.5}")),
-                m.runs.len(),
-                m.summary.max_final_position_error_mm,
-                m.summary.max_abs_orientation_error_deg,
+            let options = run::Options {
+                robot: port
+                    .as_deref()
+                    .map_or(run::Robot::InProcess, |p| run::Robot::Port(p, baud)),
+                out: out.clone(),
+                force,
+                trace: !no_trace,
+                plots: !no_plots,
+                limits: limits.limits(),
+                progress,
+            };
+            let m = run::run_to(&s, &options)?;
+            let unusable = m.identification.as_ref().is_some_and(|i| !i.usable);
+            summary(
+                json,
+                &serde_json::json!({
+                    "out": out, "c_r_true": m.c_r_true, "c_r_identified": m.c_r_identified,
+                    "c_r_used": m.c_r_used, "runs": m.runs.len(),
+                    "max_final_position_error_mm": m.summary.max_final_position_error_mm,
+                    "max_abs_orientation_error_deg": m.summary.max_abs_orientation_error_deg,
+                    "identification_usable": m.identification.as_ref().map(|i| i.usable),
+                }),
+                &format!(
+                    "wrote {}\nc_r_true {:.5}  c_r_identified {}  c_r_used {:.5}  runs {}  max final position error {:.1} mm  max |orientation| {:.2} deg",
+                    out.display(),
+                    m.c_r_true,
+                    m.c_r_identified
+                        .map_or("null".to_string(), |c| format!("{c:.5}")),
+                    m.c_r_used,
+                    m.runs.len(),
+                    m.summary.max_final_position_error_mm,
+                    m.summary.max_abs_orientation_error_deg,
+                ),
             );
+            if unusable && s.identify.required {
+                return Err(Error::failed(format!(
+                    "identification produced no usable C_R (identified {}, not certain enough to store), \
+                     so the runs used C_R = 1; set [identify] required = false to accept that",
+                    m.c_r_identified
+                        .map_or("nothing".to_string(), |c| format!("{c:.5}"))
+                )));
+            }
             Ok(())
-        }),
+        }
         Command::Emulate {
             scenario,
             link,
             seed,
-            quiet,
-        } => run::load(&scenario, seed, None).and_then(|s| emulate::serve(&s, &link, !quiet)),
+        } => {
+            let s = run::load(&scenario, seed, None)?;
+            emulate::serve(&s, &link, !quiet)
+        }
         Command::Soak {
             scenario,
             hours,
             out,
+            force,
             seed,
-            quiet,
+            limits,
         } => {
-            let loaded = match &scenario {
-                Some(path) => run::load(path, seed, None),
+            let s = match &scenario {
+                Some(path) => run::load(path, seed, None)?,
                 None => {
-                    let mut s = crosstrack_sim::scenario::Scenario::default();
+                    let mut s = Scenario::default();
                     s.drive.runs = 2;
                     if let Some(seed) = seed {
                         s.seed = seed;
                     }
-                    Ok(s)
+                    s
                 }
             };
-            loaded.and_then(|s| soak::soak_to(&s, hours, &out, !quiet)).map(|r| {
-                println!("wrote {}/soak.json", out.display());
-                println!(
-                    "{:.1} h, {} missions, {} periods: non-finite {}, over the limit {}, C_R out of bounds {}; \
+            let r = soak::soak_to(
+                &s,
+                &soak::Options {
+                    hours,
+                    out: &out,
+                    force,
+                    limits: limits.limits(),
+                    progress,
+                },
+            )?;
+            summary(
+                json,
+                &serde_json::json!({
+                    "out": out, "simulated_s": r.simulated_s, "missions": r.missions, "periods": r.periods,
+                    "non_finite": r.non_finite, "over_limit": r.over_limit, "c_r_out_of_bounds": r.c_r_out_of_bounds,
+                    "c_r_mean": r.c_r_mean, "c_r_std": r.c_r_std, "c_r_true": r.c_r_true, "c_r_drift": r.c_r_drift,
+                    "flash_writes": r.flash_writes,
+                }),
+                &format!(
+                    "wrote {}/soak.json\n{:.1} h, {} missions, {} periods: non-finite {}, over the limit {}, C_R out of bounds {}; \
                      C_R {:.5} ± {:.5} (truth {:.5}, drift {:+.5}); flash writes {}",
+                    out.display(),
                     r.simulated_s / 3600.0,
                     r.missions,
                     r.periods,
@@ -178,23 +363,42 @@ fn main() -> ExitCode {
                     r.c_r_true,
                     r.c_r_drift,
                     r.flash_writes,
-                );
-            })
+                ),
+            );
+            soak::broken(&r).map_or(Ok(()), |e| Err(Error::failed(e)))
         }
-        Command::Paper { out, seeds, quiet } => paper::paper(
-            &out,
-            &paper::Options {
-                seeds,
-                progress: !quiet,
-            },
-        )
-        .map(|()| println!("wrote {}/report.md", out.display())),
-    };
-    match result {
-        Ok(()) => ExitCode::SUCCESS,
-        Err(message) => {
-            eprintln!("error: {message}");
-            ExitCode::from(2)
+        Command::Paper { out, force, seeds } => {
+            paper::paper(
+                &out,
+                &paper::Options {
+                    seeds,
+                    force,
+                    progress,
+                },
+            )?;
+            let report = out.join("report.md");
+            summary(
+                json,
+                &serde_json::json!({ "out": out, "report": report }),
+                &format!("wrote {}", report.display()),
+            );
+            Ok(())
+        }
+        Command::Scenario { defaults: _ } => {
+            print!("{}", crosstrack_sim::scenario::keys::defaults_toml());
+            Ok(())
+        }
+        Command::Export {
+            ros,
+            scenario,
+            controller,
+            out,
+        } => {
+            let s = match &scenario {
+                Some(path) => run::load(path, None, None)?,
+                None => Scenario::default(),
+            };
+            export::ros(&ros, &s, &controller, out.as_deref())
         }
     }
 }

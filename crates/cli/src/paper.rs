@@ -5,19 +5,21 @@ use std::fmt::Write as _;
 use std::fs;
 use std::path::Path;
 
+use crate::exit::Error;
+use crate::output::Staging;
+use crate::plot::{Chart, Series};
 use crosstrack_sim::experiments::{self, BiasRow, CrSource, EfficiencyRow, UmbmarkResult};
 use crosstrack_sim::metrics::{Phase, TraceRow};
 use crosstrack_sim::runner::Outcome;
 use crosstrack_sim::scenario::Scenario;
-use indicatif::{ProgressBar, ProgressStyle};
-
-use crate::output::Staging;
-use crate::plot::{Chart, Series};
 
 /// Options of the paper command.
 pub(crate) struct Options {
-    /// Seeds of the identifier-efficiency study (at least 100 for the report).
+    /// Seeds of the identifier-efficiency study (at least 2: a spread
+    /// needs two; 100 for the report's numbers).
     pub(crate) seeds: u64,
+    /// Replace a non-empty output directory.
+    pub(crate) force: bool,
     /// Show progress.
     pub(crate) progress: bool,
 }
@@ -28,86 +30,96 @@ struct Results {
     mrac: Outcome,
     rls: Outcome,
     cr_band: Vec<(f64, f64)>,
+    /// The bound over the efficiency study's longest identification.
+    cr_efficiency: Vec<(f64, f64)>,
     table1: (Outcome, Outcome),
     efficiency: Vec<EfficiencyRow>,
     bias: Vec<BiasRow>,
     umbmark: Vec<UmbmarkResult>,
 }
 
-const STEPS: u64 = 7;
+/// The identification times of the efficiency study, s.
+const EFFICIENCY_S: [f32; 3] = [30.0, 60.0, 120.0];
 
 /// Runs every experiment and writes figures and `report.md` into `out`.
 ///
+/// Progress counts simulated jobs: the single runs of the figures and
+/// tables, then each seed of the efficiency and bias studies.
+///
 /// # Errors
-/// A message; nothing is left half-written in `out`.
-pub(crate) fn paper(out: &Path, options: &Options) -> Result<(), String> {
+/// Status 2 for too few seeds or an `--out` that is taken or not
+/// writable (before anything runs); status 1 for a failed experiment or
+/// write (nothing is left half-written in `out`).
+pub(crate) fn paper(out: &Path, options: &Options) -> Result<(), Error> {
+    if options.seeds < 2 {
+        return Err(Error::input(format!(
+            "--seeds {}: the efficiency study needs at least 2 seeds for a spread (the report uses 100)",
+            options.seeds
+        )));
+    }
+    let staging = Staging::new(out, options.force)?;
     let base = Scenario::default();
-    let bar = if options.progress {
-        let b = ProgressBar::new(STEPS);
-        b.set_style(
-            ProgressStyle::with_template("{bar:30} {pos}/{len} {msg} [{elapsed}]")
-                .map_err(|e| e.to_string())?,
-        );
-        b
-    } else {
-        ProgressBar::hidden()
-    };
-    let step = |msg: &'static str| {
+    let singles = 2 + 2 + 2 + 9;
+    let seeded = options
+        .seeds
+        .saturating_mul(2 * EFFICIENCY_S.len() as u64 + 4);
+    let bar = crate::progress::bar(options.progress, singles + seeded, "jobs", "paper");
+    let step = |msg: &'static str, jobs: u64| {
         bar.set_message(msg);
+        bar.inc(jobs);
+        log::info!("{msg}");
     };
-    let e = |e: crosstrack_sim::runner::RunError| e.to_string();
-    step("Fig. 5/6: independent vs cross-coupled");
-    let fig5 = experiments::speed_difference(&base, 6000.0).map_err(e)?;
-    bar.inc(1);
-    step("Fig. 10/11: identification runs");
-    let mrac = experiments::identification(&base, "mrac").map_err(e)?;
-    let rls = experiments::identification(&base, "rls").map_err(e)?;
-    let period = base
-        .supervisor_config()
-        .map_err(|e| e.to_string())?
-        .identification_period
-        .as_secs_f32();
-    let cr_band = experiments::cramer_rao_c_r(&base, f64::from(period));
-    bar.inc(1);
-    step("Table 1: 10 runs of 4 m");
-    let table1 = experiments::table1(&base).map_err(e)?;
-    bar.inc(1);
-    step("identifier efficiency over seeds");
+    step("Fig. 5/6: independent vs cross-coupled", 0);
+    let fig5 = experiments::speed_difference(&base, 6000.0)?;
+    step("Fig. 10/11: identification runs", 2);
+    let mrac = experiments::identification(&base, "mrac")?;
+    let rls = experiments::identification(&base, "rls")?;
+    let period = f64::from(
+        base.supervisor_config()
+            .map_err(Error::input)?
+            .identification_period
+            .as_secs_f32(),
+    );
+    let cr_band = experiments::cramer_rao_c_r(&base, period);
+    let mut longest = base.clone();
+    longest.identify.duration_s = EFFICIENCY_S.iter().copied().fold(0.0, f32::max);
+    let cr_efficiency = experiments::cramer_rao_c_r(&longest, period);
+    step("Table 1: 10 runs of 4 m", 2);
+    let table1 = experiments::table1(&base)?;
+    step("identifier efficiency over seeds", 2);
     let efficiency =
-        experiments::efficiency(&base, options.seeds, &[30.0, 60.0, 120.0]).map_err(e)?;
-    bar.inc(1);
-    step("bias of the paper's model");
-    let bias = experiments::bias(&base, options.seeds, 60.0).map_err(e)?;
-    bar.inc(1);
-    step("UMBmark");
+        experiments::efficiency_with_progress(&base, options.seeds, &EFFICIENCY_S, &|| bar.inc(1))?;
+    step("bias of the paper's model", 0);
+    let bias = experiments::bias_with_progress(&base, options.seeds, 60.0, &|| bar.inc(1))?;
+    step("UMBmark", 0);
     let mut umbmark = Vec::new();
     for ratio in [1.001, 1.003, 1.01] {
         for source in [CrSource::Unity, CrSource::Identified, CrSource::True] {
-            umbmark.push(experiments::umbmark(&base, ratio, source, 4000.0, 5).map_err(e)?);
+            umbmark.push(experiments::umbmark(&base, ratio, source, 4000.0, 5)?);
+            bar.inc(1);
         }
     }
-    bar.inc(1);
-    step("figures and report");
+    step("figures and report", 0);
     let results = Results {
         fig5,
         mrac,
         rls,
         cr_band,
+        cr_efficiency,
         table1,
         efficiency,
         bias,
         umbmark,
     };
-    let staging = Staging::new(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    figures(&results, staging.path())?;
+    figures(&results, staging.path()).map_err(Error::failed)?;
     let report = report(&results, options);
-    fs::write(staging.path().join("report.md"), report).map_err(|e| e.to_string())?;
-    fs::write(staging.path().join("results.json"), results_json(&results))
-        .map_err(|e| e.to_string())?;
-    staging
-        .commit()
-        .map_err(|e| format!("{}: {e}", out.display()))?;
-    bar.inc(1);
+    let write = |name: &str, text: String| {
+        let path = staging.path().join(name);
+        fs::write(&path, text).map_err(|e| Error::failed(format!("{}: {e}", path.display())))
+    };
+    write("report.md", report)?;
+    write("results.json", results_json(&results))?;
+    staging.commit()?;
     bar.finish_and_clear();
     Ok(())
 }
@@ -168,6 +180,7 @@ fn figures(r: &Results, dir: &Path) -> Result<(), String> {
         title: "Fig. 5: track speed difference at 100 mm/s (encoders)",
         x_label: "time [s]",
         y_label: "v_R − v_L [mm/s]",
+        bands: vec![],
         series: vec![
             line("(a) proportional", 1, diff(&ind)),
             line("(b) cross-coupling", 0, diff(&cc)),
@@ -178,6 +191,7 @@ fn figures(r: &Results, dir: &Path) -> Result<(), String> {
         title: "Fig. 6: track position difference (encoders)",
         x_label: "time [s]",
         y_label: "∫(v_R − v_L) dt [mm]",
+        bands: vec![],
         series: vec![
             line("(a) proportional", 1, position_difference(&ind)),
             line("(b) cross-coupling", 0, position_difference(&cc)),
@@ -193,6 +207,7 @@ fn figures(r: &Results, dir: &Path) -> Result<(), String> {
         title: "Fig. 6 (ground truth): lateral error, C_R = 1",
         x_label: "time [s]",
         y_label: "contour error [mm]",
+        bands: vec![],
         series: vec![
             line("(a) proportional", 1, lateral(&ind)),
             line("(b) cross-coupling", 0, lateral(&cc)),
@@ -217,6 +232,7 @@ fn figures(r: &Results, dir: &Path) -> Result<(), String> {
         title: "Fig. 10: C_R during the identification run",
         x_label: "time [s]",
         y_label: "C_R",
+        bands: vec![],
         series: vec![
             line("MRAC B_s (instantaneous)", 2, pick(&m, |r| r.c_r_instant)),
             line("MRAC estimate (average)", 0, pick(&m, |r| r.c_r_estimate)),
@@ -231,6 +247,7 @@ fn figures(r: &Results, dir: &Path) -> Result<(), String> {
         title: "Fig. 11: orientation error during the identification run",
         x_label: "time [s]",
         y_label: "heading relative to the wall [deg]",
+        bands: vec![],
         series: vec![
             line("true", 1, pick(&m, |r| r.heading_deg)),
             line("sonar estimate", 0, pick(&m, |r| r.sonar_heading_deg)),
@@ -259,13 +276,18 @@ fn figures(r: &Results, dir: &Path) -> Result<(), String> {
     spread.push(dashed(
         "Cramér–Rao bound",
         1,
-        r.cr_band.iter().filter(|p| p.0 >= 20.0).copied().collect(),
+        r.cr_efficiency
+            .iter()
+            .filter(|p| p.0 >= 20.0)
+            .copied()
+            .collect(),
     ));
     Chart {
         title: "Identifier efficiency: spread of the identified C_R over seeds",
         x_label: "identification time [s]",
         y_label: "std(C_R)",
         series: spread,
+        bands: vec![],
     }
     .save(&dir.join("efficiency"))?;
     Ok(())

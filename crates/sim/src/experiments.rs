@@ -137,6 +137,20 @@ pub fn efficiency(
     seeds: u64,
     durations: &[f32],
 ) -> Result<Vec<EfficiencyRow>, RunError> {
+    efficiency_with_progress(base, seeds, durations, &|| {})
+}
+
+/// [`efficiency`], calling `done` after each seed's identification run
+/// (`2 × durations.len() × seeds` calls, from the worker threads).
+///
+/// # Errors
+/// [`RunError`].
+pub fn efficiency_with_progress(
+    base: &Scenario,
+    seeds: u64,
+    durations: &[f32],
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<EfficiencyRow>, RunError> {
     let mut rows = Vec::new();
     let plant = base.plant_config()?;
     let c_r_true = f64::from(plant.c_r_true());
@@ -154,9 +168,11 @@ pub fn efficiency(
                 .map(|seed| {
                     let mut s = s.clone();
                     s.seed = seed;
-                    runner::identify_only(&s).map(|(_, c)| {
+                    let r = runner::identify_only(&s).map(|(_, c)| {
                         c.map(|c| (f64::from(c.c_r()), c.c_r_std.map_or(f64::NAN, f64::from)))
-                    })
+                    });
+                    done();
+                    r
                 })
                 .collect::<Result<Vec<_>, _>>()?
                 .into_iter()
@@ -210,6 +226,20 @@ pub struct BiasRow {
 /// # Errors
 /// [`RunError`].
 pub fn bias(base: &Scenario, seeds: u64, duration_s: f32) -> Result<Vec<BiasRow>, RunError> {
+    bias_with_progress(base, seeds, duration_s, &|| {})
+}
+
+/// [`bias`], calling `done` after each seed's identification run
+/// (`4 × seeds` calls, from the worker threads).
+///
+/// # Errors
+/// [`RunError`].
+pub fn bias_with_progress(
+    base: &Scenario,
+    seeds: u64,
+    duration_s: f32,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<BiasRow>, RunError> {
     let plant = base.plant_config()?;
     let (nominal, effective) = (plant.gauge_mm, plant.gauge_mm * plant.terrain.icr_expansion);
     let mut rows = Vec::new();
@@ -225,7 +255,9 @@ pub fn bias(base: &Scenario, seeds: u64, duration_s: f32) -> Result<Vec<BiasRow>
                 .map(|seed| {
                     let mut s = s.clone();
                     s.seed = seed;
-                    runner::identify_only(&s).map(|(_, c)| c.map(|c| f64::from(c.c_r())))
+                    let r = runner::identify_only(&s).map(|(_, c)| c.map(|c| f64::from(c.c_r())));
+                    done();
+                    r
                 })
                 .collect::<Result<Vec<_>, _>>()?
                 .into_iter()
