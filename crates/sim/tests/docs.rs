@@ -180,3 +180,127 @@ fn the_commented_defaults_are_the_default_scenario() {
         );
     }
 }
+
+/// The keys of a table of `docs/outputs.md`: the first backticked word of
+/// each row between `<!-- NAME -->` and the next `<!-- end -->`.
+fn documented(name: &str) -> BTreeSet<String> {
+    let text = std::fs::read_to_string(doc("outputs.md")).unwrap();
+    let start = text
+        .find(&format!("<!-- {name} -->"))
+        .unwrap_or_else(|| panic!("docs/outputs.md lacks <!-- {name} -->"));
+    let rest = &text[start..];
+    let table = &rest[..rest.find("<!-- end -->").unwrap()];
+    table
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .map(str::to_string)
+        .collect()
+}
+
+/// Every key path of a JSON value: arrays of objects as `key[]`, the
+/// per-class maps of `faults` as `<fault>` and `<action>`; a key whose
+/// value is an object or an array of objects is listed too.
+fn keys_of(v: &serde_json::Value, path: &str, out: &mut BTreeSet<String>) {
+    let child = |k: &str| {
+        if path.is_empty() {
+            k.to_string()
+        } else {
+            format!("{path}.{k}")
+        }
+    };
+    if let serde_json::Value::Object(map) = v {
+        for (k, x) in map {
+            let k = match path {
+                p if p.ends_with("faults.detected") => "<fault>",
+                p if p.ends_with("faults.states") => "<action>",
+                _ => k.as_str(),
+            };
+            let p = child(k);
+            if let serde_json::Value::Array(items) = x
+                && let Some(first) = items.first().filter(|f| f.is_object())
+            {
+                out.insert(format!("{p}[]"));
+                keys_of(first, &format!("{p}[]"), out);
+                continue;
+            }
+            if !x.is_object() || path.is_empty() && k == "identification" {
+                out.insert(p.clone());
+            }
+            keys_of(x, &p, out);
+        }
+    }
+}
+
+fn short_scenario() -> Scenario {
+    Scenario::from_toml(
+        "[identify]\nduration_s = 2.0\nidentifier = \"rls\"\n[drive]\ndistance_mm = 100.0\nruns = 1\n",
+    )
+    .unwrap()
+}
+
+#[test]
+fn docs_outputs_md_lists_every_metrics_key() {
+    let outcome = crosstrack_sim::runner::run(&short_scenario()).unwrap();
+    let json = serde_json::to_value(&outcome.metrics).unwrap();
+    let mut written = BTreeSet::new();
+    keys_of(&json, "", &mut written);
+    let listed = documented("metrics.json");
+    let missing: Vec<_> = written.difference(&listed).collect();
+    assert!(
+        missing.is_empty(),
+        "metrics.json keys without a row in docs/outputs.md: {missing:?}"
+    );
+    let stale: Vec<_> = listed.difference(&written).collect();
+    assert!(
+        stale.is_empty(),
+        "docs/outputs.md lists metrics.json keys the code does not write: {stale:?}"
+    );
+    // Every fault class and action has its name in the text.
+    let text = std::fs::read_to_string(doc("outputs.md")).unwrap();
+    for f in crosstrack_core::degraded::Fault::ALL {
+        assert!(
+            text.contains(&format!("`{}`", f.name())),
+            "fault class {} is not named",
+            f.name()
+        );
+    }
+    for a in crosstrack_core::degraded::Action::ALL {
+        assert!(
+            text.contains(&format!("`{}`", a.name())),
+            "action {} is not named",
+            a.name()
+        );
+    }
+}
+
+#[test]
+fn docs_outputs_md_lists_every_trace_column_in_order() {
+    let text = std::fs::read_to_string(doc("outputs.md")).unwrap();
+    let start = text.find("<!-- trace.csv -->").unwrap();
+    let table = &text[start..start + text[start..].find("<!-- end -->").unwrap()];
+    let listed: Vec<&str> = table
+        .lines()
+        .filter_map(|l| l.strip_prefix("| `"))
+        .filter_map(|l| l.split('`').next())
+        .collect();
+    let header: Vec<&str> = crosstrack_sim::metrics::TraceRow::HEADER
+        .split(',')
+        .collect();
+    assert_eq!(
+        listed, header,
+        "docs/outputs.md's trace.csv columns differ from TraceRow::HEADER"
+    );
+}
+
+#[test]
+fn docs_outputs_md_lists_every_soak_key() {
+    let report = crosstrack_sim::soak::soak(&short_scenario(), 1e-4, |_| {}).unwrap();
+    let json = serde_json::to_value(&report).unwrap();
+    let written: BTreeSet<String> = json.as_object().unwrap().keys().cloned().collect();
+    assert_eq!(
+        documented("soak.json"),
+        written,
+        "docs/outputs.md's soak.json keys differ from SoakReport"
+    );
+}
