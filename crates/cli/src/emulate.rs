@@ -56,7 +56,8 @@ pub(crate) fn serve(scenario: &Scenario, link: &Path, verbose: bool) -> Result<(
     let _link = Link::make(link, &device)?;
 
     let board = RefCell::new(register::board(&hctl));
-    let mut server = emulation::server(&config, &hctl, scenario.seed, &board)
+    let identity = emulation::plant_identity(scenario).map_err(Error::input)?;
+    let mut server = emulation::server(&config, &hctl, scenario.seed, &board, Some(identity))
         .map_err(|e| Error::input(format!("emulator: {e}")))?;
     if verbose {
         eprintln!(

@@ -23,7 +23,7 @@ pub(crate) fn install() -> Result<(), String> {
             .unwrap_or_default();
         for p in &paths {
             remove(p);
-            log::warn!("interrupted: removed {}", p.display());
+            log::info!("interrupted: removed {}", p.display());
         }
         std::process::exit(INTERRUPTED);
     })

@@ -143,3 +143,135 @@ fn emulate_refuses_to_replace_a_regular_file() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("not a symlink"));
     assert_eq!(fs::read_to_string(&precious).unwrap(), "mine");
 }
+
+fn terminate(emulator: &mut Emulator) -> std::process::ExitStatus {
+    let pid = emulator.0.id().to_string();
+    assert!(
+        Command::new("kill")
+            .args(["-TERM", &pid])
+            .status()
+            .unwrap()
+            .success()
+    );
+    emulator.0.wait().unwrap()
+}
+
+#[test]
+fn a_run_against_another_robot_or_with_faults_the_link_cannot_carry_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot = write(dir.path(), "robot.toml", "[plant]\nr_r_mm = 146.438\n");
+    let link = dir.path().join("tty");
+    let _emulator = emulate(&robot, &link);
+    // The controller's scenario has another right radius: its runs would be
+    // scored against the wrong truth (it said c_r_true 1.00685 for a robot of 1.003).
+    let other = write(
+        dir.path(),
+        "other.toml",
+        &format!("{SCENARIO}[plant]\nr_r_mm = 147.0\n"),
+    );
+    let out = dir.path().join("out");
+    let o = run(&other, &out, Some(&link));
+    assert_eq!(o.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("another robot") && e.contains("1.00300") && e.contains("1.00685"),
+        "{e}"
+    );
+    assert!(!out.exists());
+    for fault in ["bus_error_rate = 0.01", "power_cut_at_s = 1.0"] {
+        let faulted = write(
+            dir.path(),
+            "faulted.toml",
+            &format!("{SCENARIO}[faults]\n{fault}\n"),
+        );
+        let o = run(&faulted, &out, Some(&link));
+        assert_eq!(o.status.code(), Some(2), "{fault}");
+        let e = String::from_utf8_lossy(&o.stderr);
+        assert!(e.contains("cannot apply over a link"), "{fault}: {e}");
+    }
+    // The emulator refuses faults of its own: it would silently not inject them.
+    let o = crosstrack()
+        .args([
+            "emulate",
+            write(dir.path(), "ef.toml", "[faults]\nsonar_dropout = 0.1\n")
+                .to_str()
+                .unwrap(),
+            "--link",
+        ])
+        .arg(dir.path().join("tty2"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("[faults]"));
+}
+
+#[test]
+fn the_link_is_never_put_over_someone_else_s_and_is_removed_on_exit() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = write(dir.path(), "s.toml", SCENARIO);
+    // A user's symlink to a file: left alone.
+    let mine = write(dir.path(), "mine.txt", "mine");
+    let user_link = dir.path().join("user-link");
+    std::os::unix::fs::symlink(&mine, &user_link).unwrap();
+    let o = crosstrack()
+        .args(["emulate", scenario.to_str().unwrap(), "--link"])
+        .arg(&user_link)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(fs::read_link(&user_link).unwrap(), mine);
+
+    // A live link: a second emulator does not take it over.
+    let link = dir.path().join("tty");
+    let mut first = emulate(&scenario, &link);
+    let target = fs::read_link(&link).unwrap();
+    let o = crosstrack()
+        .args(["emulate", scenario.to_str().unwrap(), "--link"])
+        .arg(&link)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("live link"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert_eq!(fs::read_link(&link).unwrap(), target);
+
+    // SIGTERM: the emulator removes its link.
+    let status = terminate(&mut first);
+    assert_eq!(status.code(), Some(130));
+    assert!(
+        fs::symlink_metadata(&link).is_err(),
+        "the link was left behind"
+    );
+
+    // A dangling link to a pseudo-terminal (an emulator killed with
+    // SIGKILL) is replaced.
+    std::os::unix::fs::symlink("/dev/pts/999999", &link).unwrap();
+    let mut second = emulate_replacing(&scenario, &link);
+    assert_ne!(fs::read_link(&link).unwrap(), Path::new("/dev/pts/999999"));
+    terminate(&mut second);
+}
+
+/// As [`emulate`], waiting for `link` to change from what it is.
+fn emulate_replacing(scenario: &Path, link: &Path) -> Emulator {
+    let before = fs::read_link(link).ok();
+    let child = crosstrack()
+        .args(["emulate", scenario.to_str().unwrap(), "--link"])
+        .arg(link)
+        .arg("--quiet")
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let emulator = Emulator(child);
+    let start = Instant::now();
+    while fs::read_link(link).ok() == before {
+        assert!(
+            start.elapsed() < Duration::from_secs(20),
+            "the emulator made no link"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    emulator
+}

@@ -9,7 +9,7 @@ use crosstrack_core::tracks::Tracks;
 use crosstrack_dg96::bridge::frame::{Direction, Frame};
 use crosstrack_dg96::bridge::message::{
     Batch, BatchError, BoardInfo, ErrorCode, MAX_BATCH_OPS, MAX_PINGS, Op, ParseError, Pings,
-    Request, Response, Truth, Values, msg_type,
+    PlantIdentity, Request, Response, Truth, Values, msg_type,
 };
 use crosstrack_hal::orientation::{Echo, Ping, SonarId};
 use crosstrack_hal::parallel_bus::ErrorKind;
@@ -97,6 +97,7 @@ fn request_vectors() -> Vec<(Request, u8, Vec<u8>)> {
             0x0B,
             vec![1, 2, 3, 4, 5, 6, 7, 8],
         ),
+        (Request::GetPlant, 0x0C, vec![]),
     ]
 }
 
@@ -170,6 +171,14 @@ fn response_vectors() -> Vec<(Response, u8, Vec<u8>)> {
             ],
         ),
         (
+            Response::Plant(PlantIdentity {
+                fingerprint: 0x0403_0201,
+                c_r_true: 1.0, // 0x3F80_0000
+            }),
+            0x8C,
+            vec![1, 2, 3, 4, 0, 0, 0x80, 0x3F],
+        ),
+        (
             Response::Error {
                 code: ErrorCode::Bus(ErrorKind::InvalidPort),
                 index: 4,
@@ -223,7 +232,7 @@ fn wrong_direction_is_refused() {
 
 #[test]
 fn unknown_types_are_refused() {
-    for t in [0x00, 0x0C, 0x42, 0x80, 0x81, 0xFF] {
+    for t in [0x00, 0x0D, 0x42, 0x80, 0x81, 0xFF] {
         assert_eq!(
             Request::parse(&req(t, &[])),
             Err(ParseError::UnknownType(t))

@@ -197,3 +197,42 @@ pub(crate) fn prepare<T: Read + Write>(
     }
     Ok(())
 }
+
+/// Refuses to score runs against a robot other than the one `scenario`
+/// describes: the emulator's [`PlantIdentity`] must be the scenario's
+/// ([`crate::emulation::plant_identity`]), so that the runs' `c_r_true`
+/// and errors are the truth of the robot that drove them.
+///
+/// # Errors
+/// [`RunError::Scenario`] (key `plant`) for a different robot, with both
+/// true `C_R`s; [`RunError::Link`] when the emulator does not say.
+pub(crate) fn same_robot<T: Read + Write>(
+    scenario: &crate::scenario::Scenario,
+    client: &mut BridgeClient<T>,
+) -> Result<(), RunError> {
+    let ours = crate::emulation::plant_identity(scenario)?;
+    let theirs = client.plant().map_err(|e| match e {
+        ClientError::Remote {
+            code: ErrorCode::Unsupported,
+            ..
+        } => RunError::Link(
+            "the emulator does not say which robot it simulates (GetPlant): \
+             the runs could not be scored against its truth"
+                .to_string(),
+        ),
+        e => link(e),
+    })?;
+    if theirs.fingerprint != ours.fingerprint {
+        return Err(RunError::Scenario(
+            crate::scenario::ScenarioError::Invalid {
+                key: "plant",
+                reason: format!(
+                    "the emulator simulates another robot (its C_R is {:.5}, this scenario's {:.5}): \
+                 give `crosstrack run --port` the same [plant] and [sonar] as `crosstrack emulate`",
+                    theirs.c_r_true, ours.c_r_true
+                ),
+            },
+        ));
+    }
+    Ok(())
+}

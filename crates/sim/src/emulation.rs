@@ -24,12 +24,13 @@
 //! | `AdvanceTime { us }` | runs the world `us` µs (at most [`MAX_ADVANCE`] per request; more is refused as unsupported, so a bad request cannot hang the emulator) |
 //! | `GetTruth` | the plant's true pose, ground speeds and slips |
 //! | `Reset { seed }` | a new plant with `seed` and a new board with reset chips, at time 0 |
+//! | `GetPlant` | the robot's [`PlantIdentity`] (when the emulator was given one: [`plant_identity`]) |
 
 use core::cell::RefCell;
 
 use crosstrack_core::Error;
 use crosstrack_core::time::{Duration, Instant};
-use crosstrack_dg96::bridge::message::Truth;
+use crosstrack_dg96::bridge::message::{PlantIdentity, Truth};
 use crosstrack_dg96::bridge::server::{BridgeServer, Unsupported, World};
 use crosstrack_hal::orientation::Ping;
 use crosstrack_hal::shared::Shared;
@@ -52,6 +53,7 @@ pub struct EmulatedWorld<'a> {
     hctl: HctlLoop,
     plant: Plant,
     overruns_seen: u32,
+    identity: Option<PlantIdentity>,
 }
 
 impl<'a> EmulatedWorld<'a> {
@@ -76,6 +78,7 @@ impl<'a> EmulatedWorld<'a> {
             hctl: *hctl,
             plant,
             overruns_seen: 0,
+            identity: None,
         };
         world.restart(seed)?;
         Ok(world)
@@ -85,6 +88,13 @@ impl<'a> EmulatedWorld<'a> {
     #[must_use]
     pub const fn plant(&self) -> &Plant {
         &self.plant
+    }
+
+    /// Says which robot this is when asked (`GetPlant`).
+    #[must_use]
+    pub const fn with_identity(mut self, identity: PlantIdentity) -> Self {
+        self.identity = Some(identity);
+        self
     }
 
     fn restart(&mut self, seed: u64) -> Result<(), Error> {
@@ -141,10 +151,42 @@ impl World for EmulatedWorld<'_> {
         self.restart(seed).map_err(|_| Unsupported)?;
         Ok(self.plant.now())
     }
+
+    fn plant(&mut self) -> Option<PlantIdentity> {
+        self.identity
+    }
+}
+
+/// The identity of the robot `scenario` describes: the CRC-32 of its
+/// `[plant]` and `[sonar]` sections as TOML (every key, defaults
+/// included), and its true `C_R`. Both ends of a bridge compute it from
+/// their scenarios: equal identities are the same robot.
+///
+/// # Errors
+/// [`crate::scenario::ScenarioError`] for an invalid scenario.
+#[cfg(feature = "std")]
+pub fn plant_identity(
+    scenario: &crate::scenario::Scenario,
+) -> Result<PlantIdentity, crate::scenario::ScenarioError> {
+    #[derive(serde::Serialize)]
+    struct Robot<'a> {
+        plant: &'a crate::scenario::PlantSection,
+        sonar: &'a crate::scenario::SonarSection,
+    }
+    let c_r_true = scenario.plant_config()?.c_r_true();
+    let text = toml::to_string(&Robot {
+        plant: &scenario.plant,
+        sonar: &scenario.sonar,
+    })
+    .unwrap_or_default();
+    Ok(PlantIdentity {
+        fingerprint: crosstrack_hal::calibration::crc32(text.as_bytes()),
+        c_r_true,
+    })
 }
 
 /// The bridge server of the emulated robot for `functional` (see
-/// [`EmulatedWorld::new`]), on `board`.
+/// [`EmulatedWorld::new`]), on `board`, telling `identity` when asked.
 ///
 /// # Errors
 /// As [`EmulatedWorld::new`].
@@ -153,7 +195,9 @@ pub fn server<'a>(
     hctl: &HctlLoop,
     seed: u64,
     board: &'a RefCell<BoardModel>,
+    identity: Option<PlantIdentity>,
 ) -> Result<EmulatorServer<'a>, Error> {
-    let world = EmulatedWorld::new(functional, hctl, seed, board)?;
+    let mut world = EmulatedWorld::new(functional, hctl, seed, board)?;
+    world.identity = identity;
     Ok(BridgeServer::new(Shared::new(board), world))
 }

@@ -485,8 +485,28 @@ pub fn run_bridged_into<T: std::io::Read + std::io::Write>(
     client: crosstrack_dg96::bridge::host::BridgeClient<T>,
     trace: &mut impl Extend<TraceRow>,
 ) -> Result<Metrics, RunError> {
-    use crate::bridged::{BridgedStack, prepare};
+    use crate::bridged::{BridgedStack, prepare, same_robot};
     scenario.validate()?;
+    let faults = scenario.faults_config()?;
+    for (set, key, why) in [
+        (
+            faults.bus.error_rate > 0.0,
+            "faults.bus_error_rate",
+            "the DG96 bus is in the emulator, beyond the link; run in process with [stack] level = \"register\" to fault it",
+        ),
+        (
+            faults.power_cut_at.is_some(),
+            "faults.power_cut_at_s",
+            "the bridge protocol has no brown-out; run in process to cut the power",
+        ),
+    ] {
+        if set {
+            return Err(RunError::Scenario(ScenarioError::Invalid {
+                key,
+                reason: format!("cannot apply over a link ({why})"),
+            }));
+        }
+    }
     let config = scenario.plant_config()?;
     let link = crosstrack_faults::LinkFaults {
         bit_error_rate: scenario.faults_config()?.link_bit_error_rate,
@@ -498,6 +518,7 @@ pub fn run_bridged_into<T: std::io::Read + std::io::Write>(
         settings,
     );
     prepare(&mut client, config.sonar.mounting.baseline_mm)?;
+    same_robot(scenario, &mut client)?;
     let client = RefCell::new(client);
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {

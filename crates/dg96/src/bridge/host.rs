@@ -61,8 +61,8 @@ use std::vec::Vec;
 
 use super::frame::{Decoder, DecoderStats, Direction, MAX_ENCODED_LEN, encode};
 use super::message::{
-    Batch, BatchError, BoardInfo, ErrorCode, MAX_BATCH_OPS, Op, PROTOCOL_VERSION, Request,
-    Response, Truth,
+    Batch, BatchError, BoardInfo, ErrorCode, MAX_BATCH_OPS, Op, PROTOCOL_VERSION, PlantIdentity,
+    Request, Response, Truth,
 };
 use crosstrack_core::time::Instant;
 use crosstrack_hal::clock::{self, Clock};
@@ -560,6 +560,18 @@ impl<T: Read + Write> BridgeClient<T> {
     pub fn truth(&mut self) -> Result<Truth, ClientError> {
         match self.request(&Request::GetTruth)? {
             Response::Truth(t) => Ok(t),
+            other => Err(unexpected(&other)),
+        }
+    }
+
+    /// Emulation: which robot the bridge simulates (`GetPlant`).
+    ///
+    /// # Errors
+    /// `Remote { code: Unsupported, .. }` from a real bridge (or an
+    /// emulator that does not say), or a link error.
+    pub fn plant(&mut self) -> Result<PlantIdentity, ClientError> {
+        match self.request(&Request::GetPlant)? {
+            Response::Plant(p) => Ok(p),
             other => Err(unexpected(&other)),
         }
     }

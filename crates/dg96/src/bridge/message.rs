@@ -19,6 +19,7 @@
 //! | `0x09` | [`Request::AdvanceTime`] | µs, u64 (8) | [`Response::Time`] (emulation), else `Error(Unsupported)` |
 //! | `0x0A` | [`Request::GetTruth`] | — | [`Response::Truth`] (emulation), else `Error(Unsupported)` |
 //! | `0x0B` | [`Request::Reset`] | seed, u64 (8) | [`Response::Time`] (emulation), else `Error(Unsupported)` |
+//! | `0x0C` | [`Request::GetPlant`] | — | [`Response::Plant`] (emulation), else `Error(Unsupported)` |
 //!
 //! Any request may instead be answered by [`Response::Error`].
 //!
@@ -33,6 +34,7 @@
 //! | `0x87` | [`Response::Pings`] | flags (bit 0: pings were lost), then 0–[`MAX_PINGS`] pings of 13 bytes |
 //! | `0x88` | [`Response::Time`] | µs since the bridge's epoch, u64 (8) |
 //! | `0x8A` | [`Response::Truth`] | µs (u64), then x, y, heading, left and right ground speed, left and right slip as `f32` bits (36) |
+//! | `0x8C` | [`Response::Plant`] | the robot's fingerprint (u32), then its true `C_R` as `f32` bits (8) |
 //! | `0xFF` | [`Response::Error`] | code ([`ErrorCode`]), index (2) |
 //!
 //! A ping is 13 bytes: sensor byte (bit 0: 0 front, 1 rear; bit 1: an echo
@@ -41,10 +43,12 @@
 //!
 //! # Emulation only
 //!
-//! `AdvanceTime`, `GetTruth` and `Reset` exist so that a laptop can run
-//! the controller against an emulated robot (`crosstrack emulate`) faster
-//! than real time and score it: the simulated world moves only when told
-//! to, tells the true pose, and restarts with a seed for each run. A real
+//! `AdvanceTime`, `GetTruth`, `Reset` and `GetPlant` exist so that a
+//! laptop can run the controller against an emulated robot (`crosstrack
+//! emulate`) faster than real time and score it: the simulated world moves
+//! only when told to, tells the true pose, restarts with a seed for each
+//! run, and says which robot it simulates (so that the laptop scores the
+//! runs against that robot's truth, or refuses a different one). A real
 //! bridge answers them `Error(Unsupported)`; controller code never needs
 //! them.
 //!
@@ -136,6 +140,8 @@ pub mod msg_type {
     pub const GET_TRUTH: u8 = 0x0A;
     /// [`Request::Reset`](super::Request::Reset).
     pub const RESET: u8 = 0x0B;
+    /// [`Request::GetPlant`](super::Request::GetPlant).
+    pub const GET_PLANT: u8 = 0x0C;
     /// [`Response::Hello`](super::Response::Hello).
     pub const HELLO_REPLY: u8 = 0x81;
     /// [`Response::Done`](super::Response::Done).
@@ -150,6 +156,8 @@ pub mod msg_type {
     pub const TIME: u8 = 0x88;
     /// [`Response::Truth`](super::Response::Truth).
     pub const TRUTH: u8 = 0x8A;
+    /// [`Response::Plant`](super::Response::Plant).
+    pub const PLANT: u8 = 0x8C;
     /// [`Response::Error`](super::Response::Error).
     pub const ERROR: u8 = 0xFF;
 }
@@ -804,6 +812,8 @@ pub enum Request {
         /// The seed of the new world's random streams.
         seed: u64,
     },
+    /// Emulation only: which robot the simulated world is ([`PlantIdentity`]).
+    GetPlant,
 }
 
 impl Request {
@@ -822,6 +832,7 @@ impl Request {
             Self::AdvanceTime { .. } => msg_type::ADVANCE_TIME,
             Self::GetTruth => msg_type::GET_TRUTH,
             Self::Reset { .. } => msg_type::RESET,
+            Self::GetPlant => msg_type::GET_PLANT,
         }
     }
 
@@ -865,6 +876,7 @@ impl Request {
             msg_type::ADVANCE_TIME => Self::AdvanceTime { us: r.u64()? },
             msg_type::GET_TRUTH => Self::GetTruth,
             msg_type::RESET => Self::Reset { seed: r.u64()? },
+            msg_type::GET_PLANT => Self::GetPlant,
             other => return Err(ParseError::UnknownType(other)),
         };
         r.end()?;
@@ -882,7 +894,7 @@ impl Request {
             Self::ReadPort { port } => w.put(*port),
             Self::WriteBit { port, bit, value } => w.put_all(&[*port, *bit, u8::from(*value)]),
             Self::Batch(batch) => batch.ops().iter().for_each(|op| op.emit(&mut w)),
-            Self::PollSonar | Self::GetTime | Self::GetTruth => {}
+            Self::PollSonar | Self::GetTime | Self::GetTruth | Self::GetPlant => {}
             Self::AdvanceTime { us } => w.put_all(&us.to_le_bytes()),
             Self::Reset { seed } => w.put_all(&seed.to_le_bytes()),
         }
@@ -922,6 +934,20 @@ pub struct Truth {
     pub slip: Tracks<f32>,
 }
 
+/// Which robot an emulator simulates ([`Response::Plant`]): a
+/// fingerprint of its description (the laptop computes the same of its
+/// own and compares), and its true `C_R`, so that a mismatch can be
+/// reported with the numbers that matter.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantIdentity {
+    /// A checksum of the robot's description (the emulator's choice of
+    /// what it covers: `crosstrack emulate` uses the CRC-32 of its
+    /// scenario's `[plant]` and `[sonar]`).
+    pub fingerprint: u32,
+    /// The robot's true compensation gain `C_R = r_R/r_L` (with slip).
+    pub c_r_true: f32,
+}
+
 /// A response, bridge → host.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Response {
@@ -946,6 +972,8 @@ pub enum Response {
     Time(Instant),
     /// The simulated robot's true state ([`Request::GetTruth`]).
     Truth(Truth),
+    /// Which robot the emulator simulates ([`Request::GetPlant`]).
+    Plant(PlantIdentity),
     /// The request failed.
     Error {
         /// What went wrong.
@@ -968,6 +996,7 @@ impl Response {
             Self::Pings { .. } => msg_type::PINGS,
             Self::Time(_) => msg_type::TIME,
             Self::Truth(_) => msg_type::TRUTH,
+            Self::Plant(_) => msg_type::PLANT,
             Self::Error { .. } => msg_type::ERROR,
         }
     }
@@ -1036,6 +1065,10 @@ impl Response {
                 ground_speed_mm_s: Tracks::new(r.f32()?, r.f32()?),
                 slip: Tracks::new(r.f32()?, r.f32()?),
             }),
+            msg_type::PLANT => Self::Plant(PlantIdentity {
+                fingerprint: u32::from_le_bytes(r.array()?),
+                c_r_true: r.f32()?,
+            }),
             msg_type::ERROR => Self::Error {
                 code: ErrorCode::from_u8(r.u8()?).ok_or(ParseError::BadValue)?,
                 index: r.u8()?,
@@ -1079,6 +1112,10 @@ impl Response {
                 ]
                 .into_iter()
                 .for_each(|v| w.put_f32(v));
+            }
+            Self::Plant(p) => {
+                w.put_all(&p.fingerprint.to_le_bytes());
+                w.put_f32(p.c_r_true);
             }
             Self::Error { code, index } => w.put_all(&[code.to_u8(), *index]),
         }

@@ -99,7 +99,7 @@
 use super::frame::{Decoder, DecoderStats, Direction, Frame, MAX_ENCODED_LEN, encode};
 use super::message::{
     BoardInfo, ErrorCode, MAX_BATCH_OPS, MAX_PINGS, Op, PROTOCOL_VERSION, ParseError, Pings,
-    Request, Response, Truth, Values,
+    PlantIdentity, Request, Response, Truth, Values,
 };
 use crosstrack_core::time::{Duration, Instant};
 use crosstrack_hal::orientation::Ping;
@@ -170,9 +170,19 @@ pub trait World {
         let _ = seed;
         Err(Unsupported)
     }
+
+    /// Emulation: which robot the world simulates. The default (a real
+    /// robot, or an emulator that does not say): `None`, answered
+    /// `Error(Unsupported)`.
+    fn plant(&mut self) -> Option<PlantIdentity> {
+        None
+    }
 }
 
 impl<T: World + ?Sized> World for &mut T {
+    fn plant(&mut self) -> Option<PlantIdentity> {
+        T::plant(self)
+    }
     fn now(&mut self) -> Instant {
         T::now(self)
     }
@@ -368,6 +378,10 @@ impl<B: ParallelBus, W: World> BridgeServer<B, W> {
                 Ok(t) => Response::Time(t),
                 Err(Unsupported) => Response::error(ErrorCode::Unsupported),
             },
+            Request::GetPlant => self
+                .world
+                .plant()
+                .map_or(Response::error(ErrorCode::Unsupported), Response::Plant),
         }
     }
 
