@@ -33,5 +33,6 @@ pub mod rls;
 pub mod supervisor;
 pub mod time;
 pub mod tracks;
+pub mod twist;
 
 pub use error::{Error, Result};
