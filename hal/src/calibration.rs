@@ -309,18 +309,13 @@ pub const fn generation_newer(a: u32, b: u32) -> bool {
 }
 
 /// CRC-32 (IEEE 802.3, reflected, polynomial `0xEDB88320`), the checksum of
-/// zip and Ethernet; bitwise, so it needs no table in flash.
+/// zip and Ethernet (the `crc` crate's `CRC_32_ISO_HDLC`); computed without
+/// a table, so it needs none in flash.
 #[must_use]
 pub fn crc32(bytes: &[u8]) -> u32 {
-    let mut crc = 0xFFFF_FFFF_u32;
-    for &b in bytes {
-        crc ^= u32::from(b);
-        for _ in 0..8 {
-            let mask = (crc & 1).wrapping_neg();
-            crc = (crc >> 1) ^ (0xEDB8_8320 & mask);
-        }
-    }
-    !crc
+    const CRC32: crc::Crc<u32, crc::NoTable> =
+        crc::Crc::<u32, crc::NoTable>::new(&crc::CRC_32_ISO_HDLC);
+    CRC32.checksum(bytes)
 }
 
 struct Writer<'a> {
@@ -371,6 +366,50 @@ mod tests {
     fn crc_check_value() {
         assert_eq!(crc32(b"123456789"), 0xCBF4_3926);
         assert_eq!(crc32(b""), 0);
+    }
+
+    /// The bitwise CRC-32 this crate computed before it used the `crc`
+    /// crate: every record written by earlier firmware must still verify.
+    fn bitwise_crc32(bytes: &[u8]) -> u32 {
+        let mut crc = 0xFFFF_FFFF_u32;
+        for &b in bytes {
+            crc ^= u32::from(b);
+            for _ in 0..8 {
+                let mask = (crc & 1).wrapping_neg();
+                crc = (crc >> 1) ^ (0xEDB8_8320 & mask);
+            }
+        }
+        !crc
+    }
+
+    #[test]
+    fn records_are_bit_exact_with_earlier_firmware() {
+        // Encoded by the hand-written CRC-32 before the switch to `crc`.
+        const GOLDEN: [u8; 44] = [
+            67, 84, 67, 82, 1, 0, 1, 0, 7, 0, 0, 0, 0, 0, 128, 63, 78, 98, 128, 63, 111, 18, 131,
+            57, 136, 76, 249, 59, 61, 98, 244, 59, 205, 204, 204, 61, 205, 204, 204, 61, 89, 154,
+            216, 233,
+        ];
+        const GOLDEN_NO_STD: [u8; 44] = [
+            67, 84, 67, 82, 1, 0, 0, 0, 254, 255, 255, 255, 0, 0, 128, 63, 78, 98, 128, 63, 0, 0,
+            0, 0, 136, 76, 249, 59, 61, 98, 244, 59, 205, 204, 204, 61, 205, 204, 204, 61, 124,
+            223, 36, 74,
+        ];
+        assert_eq!(PAPER.encode(), GOLDEN);
+        assert_eq!(CalibrationRecord::decode(&GOLDEN), Ok(PAPER));
+        let other = CalibrationRecord {
+            c_r_std: None,
+            generation: 0xFFFF_FFFE,
+            ..PAPER
+        };
+        assert_eq!(other.encode(), GOLDEN_NO_STD);
+        let mut data = [0_u8; 257];
+        for (i, b) in data.iter_mut().enumerate() {
+            *b = (i as u8).wrapping_mul(37).wrapping_add(11);
+        }
+        for n in 0..data.len() {
+            assert_eq!(crc32(&data[..n]), bitwise_crc32(&data[..n]), "{n} bytes");
+        }
     }
 
     #[test]

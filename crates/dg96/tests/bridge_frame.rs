@@ -22,6 +22,7 @@ fn crc_is_ccitt_false() {
     assert_eq!(crc16(b""), 0xFFFF); // the initial value, no final XOR
     assert_eq!(reference_crc(b"123456789"), 0x29B1);
     assert_eq!(crc16_update(crc16(b"1234"), b"56789"), 0x29B1);
+    assert_eq!(crc16_update(0xFFFF, b"123456789"), 0x29B1);
 }
 
 // ---- the encoder ----------------------------------------------------------------
@@ -387,5 +388,31 @@ proptest! {
         prop_assert_eq!(wire.len(), frame.encoded_len());
         prop_assert!(wire.len() <= MAX_ENCODED_LEN);
         prop_assert_eq!(decode_all(&wire), vec![Ok(frame)]);
+    }
+}
+
+/// Frames as the hand-written CRC-16 encoded them before the switch to the
+/// `crc` crate (with escaped bytes in the header, payload and CRC): the
+/// bridge stays compatible with boards already flashed.
+#[test]
+fn frames_are_bit_exact_with_earlier_bridges() {
+    use crosstrack_dg96::bridge::message::{Request, Response};
+    for (frame, golden) in [
+        (
+            Request::GetTime.emit(7),
+            &[126_u8, 16, 7, 8, 96, 151, 126][..],
+        ),
+        (
+            Request::AdvanceTime { us: 30_000 }.emit(0x7E),
+            &[126, 16, 125, 94, 9, 48, 117, 0, 0, 0, 0, 0, 0, 129, 30, 126][..],
+        ),
+        (
+            Response::Value(0x7D).emit(200),
+            &[126, 17, 200, 131, 125, 93, 116, 135, 126][..],
+        ),
+    ] {
+        let mut out = [0_u8; MAX_ENCODED_LEN];
+        let n = encode(&frame, &mut out).unwrap();
+        assert_eq!(&out[..n], golden, "{frame:?}");
     }
 }

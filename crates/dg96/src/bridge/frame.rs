@@ -79,32 +79,26 @@ pub const MAX_ENCODED_LEN: usize = 2 + 2 * MAX_BODY_LEN;
 // The payload length travels in a `u8` inside `Frame`.
 const _: () = assert!(MAX_PAYLOAD <= 255);
 
+/// The `crc` crate's CRC-16/IBM-3740, also known as CCITT-FALSE; without a
+/// table, so that none goes into flash.
+const CRC16: crc::Crc<u16, crc::NoTable> =
+    crc::Crc::<u16, crc::NoTable>::new(&crc::CRC_16_IBM_3740);
+
 /// CRC-16/CCITT-FALSE of `data`: polynomial 0x1021, initial value 0xFFFF,
 /// not reflected, no final XOR. `crc16(b"123456789") == 0x29B1`.
 #[must_use]
 pub const fn crc16(data: &[u8]) -> u16 {
-    crc16_update(0xFFFF, data)
+    CRC16.checksum(data)
 }
 
 /// Continues a CRC-16/CCITT-FALSE computation: `crc16_update(crc16(a), b)`
-/// is the CRC of `a` followed by `b`.
+/// is the CRC of `a` followed by `b` (no final XOR, so a finished CRC is a
+/// valid running state).
 #[must_use]
-pub const fn crc16_update(mut crc: u16, data: &[u8]) -> u16 {
-    let mut rest = data;
-    while let [byte, tail @ ..] = rest {
-        crc ^= (*byte as u16) << 8;
-        let mut bit: u8 = 0;
-        while bit < 8 {
-            crc = if crc & 0x8000 != 0 {
-                (crc << 1) ^ 0x1021
-            } else {
-                crc << 1
-            };
-            bit = bit.wrapping_add(1);
-        }
-        rest = tail;
-    }
-    crc
+pub fn crc16_update(crc: u16, data: &[u8]) -> u16 {
+    let mut digest = CRC16.digest_with_initial(crc);
+    digest.update(data);
+    digest.finalize()
 }
 
 /// Which way a frame travels (bit 0 of the header byte).
