@@ -17,6 +17,7 @@
 )]
 
 pub mod mock;
+pub mod nor_flash;
 mod store;
 
 pub use store::{
