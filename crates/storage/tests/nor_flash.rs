@@ -93,7 +93,7 @@ fn the_store_runs_on_a_nor_flash_driver() {
     assert_eq!(store.load().unwrap(), None, "an erased chip holds nothing");
     store.store(&rec(1)).unwrap();
     let written = store.load().unwrap().unwrap();
-    assert_eq!(written.c_r, rec(1).c_r);
+    assert_eq!(written.c_r.to_bits(), rec(1).c_r.to_bits());
     // A new boot on the same chip reads it back through the adapter.
     let chip = store.release().release();
     assert!(chip.erases >= 1);
