@@ -9,8 +9,8 @@ use crosstrack_calibrate::calibration::prepare_log;
 use crosstrack_calibrate::clean::{PreparedRun, wrap_pi};
 use crosstrack_calibrate::evaluation::Odometry;
 use crosstrack_calibrate::{Calibration, Config, Log, calibrate, csv_log, optiodom};
-use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::exit::Error;
 use crate::output::Staging;
 use crate::plot::{Chart, Series};
 
@@ -25,13 +25,13 @@ pub(crate) enum Format {
 
 /// Reads the inputs: several OptiOdom folders are pooled into one log with
 /// the first one's nominal robot (the ticks do not depend on it).
-fn read(inputs: &[PathBuf], format: Format, robot: Option<&Path>) -> Result<Log, String> {
+fn read(inputs: &[PathBuf], format: Format, robot: Option<&Path>) -> Result<Log, Error> {
     match format {
         Format::Optiodom => {
             let mut logs = inputs
                 .iter()
-                .map(|p| optiodom::read(p).map_err(|e| e.to_string()));
-            let mut log = logs.next().ok_or("no input")??;
+                .map(|p| optiodom::read(p).map_err(Error::input));
+            let mut log = logs.next().ok_or_else(|| Error::input("no input"))??;
             for other in logs {
                 log.runs.extend(other?.runs);
             }
@@ -45,9 +45,10 @@ fn read(inputs: &[PathBuf], format: Format, robot: Option<&Path>) -> Result<Log,
             Ok(log)
         }
         Format::Csv => {
-            let robot = robot.ok_or("--format csv needs --robot ROBOT.toml")?;
+            let robot =
+                robot.ok_or_else(|| Error::input("--format csv needs --robot ROBOT.toml"))?;
             let files: Vec<&Path> = inputs.iter().map(PathBuf::as_path).collect();
-            csv_log::read(&files, robot).map_err(|e| e.to_string())
+            csv_log::read(&files, robot).map_err(Error::input)
         }
     }
 }
@@ -55,50 +56,41 @@ fn read(inputs: &[PathBuf], format: Format, robot: Option<&Path>) -> Result<Log,
 /// Runs the calibration and writes everything into `out`.
 ///
 /// # Errors
-/// A message naming the input, the file or the reason the data cannot be
-/// calibrated.
+/// Bad input (status 2) for an unreadable input, a non-empty `--out`
+/// without `force`, or data that cannot be calibrated (the reason named);
+/// a failed job (status 1) when the outputs cannot be written.
 pub(crate) fn calibrate_to(
     inputs: &[PathBuf],
     format: Format,
     robot: Option<&Path>,
     out: &Path,
+    force: bool,
     progress: bool,
-) -> Result<Calibration, String> {
-    let bar = if progress {
-        let b = ProgressBar::new(4);
-        b.set_style(
-            ProgressStyle::with_template(
-                "{spinner} calibrate [{bar:30}] {pos}/{len} {msg} ({elapsed})",
-            )
-            .map_err(|e| e.to_string())?,
-        );
-        b
-    } else {
-        ProgressBar::hidden()
-    };
+) -> Result<Calibration, Error> {
+    // --out is checked before any work.
+    let staging = Staging::new(out, force)?;
+    let bar = crate::progress::bar(progress, 4, "steps", "calibrate");
     bar.set_message("reading");
     let log = read(inputs, format, robot)?;
     bar.inc(1);
     bar.set_message(format!("fitting {} runs and the jackknife", log.runs.len()));
     let config = Config::default();
-    let calibration = calibrate(&log, &config).map_err(|e| format!("{}: {e}", log.source))?;
+    let calibration =
+        calibrate(&log, &config).map_err(|e| Error::input(format!("{}: {e}", log.source)))?;
     bar.inc(1);
     bar.set_message("plots");
-    let staging = Staging::new(out).map_err(|e| format!("{}: {e}", out.display()))?;
     let (runs, _) = prepare_log(&log, &config.clean);
-    let plots = plots(&log, &runs, &calibration, staging.path())?;
+    let plots = plots(&log, &runs, &calibration, staging.path()).map_err(Error::failed)?;
     bar.inc(1);
     bar.set_message("report");
-    let json = serde_json::to_string_pretty(&calibration).map_err(|e| e.to_string())?;
+    let json = serde_json::to_string_pretty(&calibration).map_err(Error::failed)?;
     let write = |name: &str, text: &str| {
         let path = staging.path().join(name);
-        std::fs::write(&path, text).map_err(|e| format!("{}: {e}", path.display()))
+        std::fs::write(&path, text).map_err(|e| Error::failed(format!("{}: {e}", path.display())))
     };
     write("calibration.json", &json)?;
     write("report.md", &report(&calibration, &plots))?;
-    staging
-        .commit()
-        .map_err(|e| format!("{}: {e}", out.display()))?;
+    staging.commit()?;
     bar.inc(1);
     bar.finish_and_clear();
     Ok(calibration)
@@ -157,6 +149,7 @@ fn plots(
                         dashed: false,
                     },
                 ],
+                bands: vec![],
             }
             .save(&dir.join(&stem))?;
             stems.push(stem);
@@ -205,6 +198,7 @@ fn plots(
                     dashed: false,
                 })
                 .collect(),
+            bands: vec![],
         }
         .save(&dir.join(name))?;
         stems.push(name.to_string());

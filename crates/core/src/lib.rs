@@ -34,5 +34,6 @@ pub mod supervisor;
 pub mod time;
 pub mod track_geometry;
 pub mod tracks;
+pub mod twist;
 
 pub use error::{Error, Result};
