@@ -53,6 +53,7 @@ pub(crate) use error_scaffold;
 
 pub mod calibration;
 pub mod clock;
+pub mod encoder;
 pub mod flash;
 pub mod orientation;
 pub mod parallel_bus;

@@ -1,5 +1,7 @@
-//! A track drive: the motion-controller chip (on the ANDROS, an HCTL-1100)
-//! that closes one track's velocity loop.
+//! A track drive: what closes one track's velocity loop — a
+//! motion-controller chip (on the ANDROS, an HCTL-1100,
+//! `crosstrack-hctl1100`) or a software loop over a PWM H-bridge and a
+//! timer's quadrature counter (`crosstrack-pwm-drive`).
 //!
 //! # For driver implementers
 //!
@@ -55,24 +57,30 @@ impl core::error::Error for ErrorKind {}
 
 crate::error_scaffold!("track drive");
 
-/// The chip's control modes (HCTL-1100: Init/Idle and four control modes).
+/// The control modes. Every drive honours them as described here (the
+/// HCTL-1100's flags in brackets); how a drive gets there is its own
+/// business.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum Mode {
-    /// No control: motor command zero.
+    /// No control: motor command zero (the bridge braked or released).
     Idle,
-    /// Position control on the command position.
+    /// Position control: the drive holds the position it had when the mode
+    /// was entered (the chip's command position is synced to it).
     Position,
-    /// Proportional velocity control (HCTL-1100 flag F3).
+    /// Velocity control that follows each command at once (HCTL-1100 flag
+    /// F3).
     ProportionalVelocity,
-    /// Velocity profiling with the full filter and an acceleration limit
-    /// (HCTL-1100 flag F5).
+    /// Velocity control that approaches each command at the drive's
+    /// acceleration limit (HCTL-1100 flag F5).
     IntegralVelocity,
-    /// Trapezoidal point-to-point profile (HCTL-1100 flag F0).
+    /// Point-to-point moves. Entered through this trait it holds the
+    /// position, as [`Mode::Position`]; a move is started through the
+    /// drive's own API (HCTL-1100 flag F0, `Hctl1100::start_trapezoid`).
     Trapezoid,
 }
 
-/// One track's motion-controller chip.
+/// One track's drive.
 pub trait TrackDrive: ErrorType {
     /// Resets the chip and writes every parameter; leaves it idle.
     ///
