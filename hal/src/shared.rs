@@ -43,9 +43,10 @@
 use core::cell::{RefCell, RefMut};
 
 use crate::clock::{self, Clock};
-use crate::orientation::{self, OrientationSensor, Ping};
+use crate::orientation::{self, HeadingSample, HeadingSensor, OrientationSensor, Ping};
 use crate::parallel_bus::{self, ParallelBus};
 use crate::time::Instant;
+use crate::track_drive::{self, Mode, TrackDrive};
 
 /// A handle on a shared device: see the [module docs](self).
 #[derive(Debug)]
@@ -119,6 +120,7 @@ macro_rules! shared_error {
 shared_error!(parallel_bus);
 shared_error!(orientation);
 shared_error!(clock);
+shared_error!(track_drive);
 
 impl<T: ParallelBus> ParallelBus for Shared<'_, T> {
     /// The device's port count; 0 while it is borrowed elsewhere.
@@ -156,6 +158,45 @@ impl<T: OrientationSensor> OrientationSensor for Shared<'_, T> {
     /// The device's baseline, mm; NaN while it is borrowed elsewhere.
     fn baseline_mm(&self) -> f32 {
         self.cell.try_borrow().map_or(f32::NAN, |d| d.baseline_mm())
+    }
+}
+
+impl<T: HeadingSensor> HeadingSensor for Shared<'_, T> {
+    fn heading(&mut self, now: Instant, still: bool) -> Result<Option<HeadingSample>, Self::Error> {
+        self.device()?
+            .heading(now, still)
+            .map_err(SharedError::Device)
+    }
+}
+
+/// A drive shared with its own fast loop: a software drive's sample
+/// runs between the executive's calls (`crosstrack-pwm-drive`).
+impl<T: TrackDrive> TrackDrive for Shared<'_, T> {
+    fn initialise(&mut self) -> Result<(), Self::Error> {
+        self.device()?.initialise().map_err(SharedError::Device)
+    }
+    fn set_mode(&mut self, mode: Mode) -> Result<(), Self::Error> {
+        self.device()?.set_mode(mode).map_err(SharedError::Device)
+    }
+    fn set_velocity(&mut self, mm_s: f32) -> Result<(), Self::Error> {
+        self.device()?
+            .set_velocity(mm_s)
+            .map_err(SharedError::Device)
+    }
+    fn position(&mut self) -> Result<i64, Self::Error> {
+        self.device()?.position().map_err(SharedError::Device)
+    }
+    fn velocity(&mut self) -> Result<f32, Self::Error> {
+        self.device()?.velocity().map_err(SharedError::Device)
+    }
+    /// The device's counts per mm; NaN while it is borrowed elsewhere.
+    fn counts_per_mm(&self) -> f32 {
+        self.cell
+            .try_borrow()
+            .map_or(f32::NAN, |d| d.counts_per_mm())
+    }
+    fn stop(&mut self) -> Result<(), Self::Error> {
+        self.device()?.stop().map_err(SharedError::Device)
     }
 }
 
