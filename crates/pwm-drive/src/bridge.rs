@@ -156,6 +156,12 @@ impl<P: SetDutyCycle, D: OutputPin, B: OutputPin> SignMagnitude<P, D, B> {
     pub fn release_parts(self) -> (P, D, B) {
         (self.pwm, self.direction, self.brake)
     }
+
+    /// The outputs in place (a simulation reads them back). Writing them
+    /// behind the bridge's back is overwritten by its next call.
+    pub fn parts_mut(&mut self) -> (&mut P, &mut D, &mut B) {
+        (&mut self.pwm, &mut self.direction, &mut self.brake)
+    }
 }
 
 impl<P: SetDutyCycle, D: OutputPin, B: OutputPin> Bridge for SignMagnitude<P, D, B> {

@@ -27,9 +27,9 @@
 //! accumulated.
 //!
 //! **Through zero**: when the duty would change sign, the loop outputs
-//! `reversal_samples` samples of exactly 0 first, and the integral is
-//! restarted from 0 (bumpless: the proportional term carries on), so the
-//! bridge never switches from one diagonal to the other within a sample.
+//! `reversal_samples` samples of exactly 0 first (the integral holds
+//! meanwhile), so the bridge never switches from one diagonal to the other
+//! within a sample.
 
 /// PI gains from speed error to duty.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -212,24 +212,23 @@ impl VelocityLoop {
         // Conditional integration: hold the integral while the clamp is
         // pushed further.
         let pushes_further = (clamped_high && error > 0.0) || (clamped_low && error < 0.0);
-        if !pushes_further {
-            self.integral = (self.integral + gains.ki * error * dt_s).clamp(-limit, limit);
-        }
+        let integral = (self.integral + gains.ki * error * dt_s).clamp(-limit, limit);
 
         if !duty.is_finite() {
             duty = 0.0;
         }
-        // Through zero: a sign change waits for its zero samples, and the
-        // integral restarts on the other side.
+        // Through zero: a sign change waits for its zero samples, which
+        // hold the integral as a clamp does.
         let s = sign(duty);
-        if s != 0
+        let waits = s != 0
             && self.last_sign != 0
             && s != self.last_sign
-            && self.zeros < limits.reversal_samples.max(1)
-        {
+            && self.zeros < limits.reversal_samples.max(1);
+        if waits {
             duty = 0.0;
-            self.integral = 0.0;
             saturated = true;
+        } else if !pushes_further {
+            self.integral = integral;
         }
         if duty == 0.0 {
             self.zeros = self.zeros.saturating_add(1);

@@ -25,6 +25,7 @@ pub mod memory;
 #[cfg(feature = "std")]
 pub mod metrics;
 pub mod plant;
+pub mod pwm;
 pub mod register;
 #[cfg(feature = "std")]
 pub mod runner;

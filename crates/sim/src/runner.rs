@@ -50,6 +50,7 @@ use crate::metrics::{
     Summary, TraceRow,
 };
 use crate::plant::{Plant, Truth};
+use crate::pwm::{PwmHandle, PwmStack};
 use crate::register::{HctlLoop, RegisterDrive, RegisterStack};
 use crate::scenario::{DriveMode, IdentifierKind, Scenario, ScenarioError, StackLevel};
 
@@ -237,6 +238,31 @@ impl Stack for RegisterStack {
     }
 }
 
+impl Stack for PwmStack {
+    type Drive<'a> = PwmHandle<'a>;
+    type Sonar<'a> = SimSonar<'a>;
+
+    fn brown_out(&self) -> Result<(), RunError> {
+        PwmStack::brown_out(self).map_err(|e| RunError::Executive(e.to_string()))
+    }
+
+    fn sonar(&self) -> SimSonar<'_> {
+        SimSonar::new(self.plant())
+    }
+
+    fn truth(&self) -> Result<Truth, RunError> {
+        truth_of(self.plant())
+    }
+
+    fn drives(&self) -> Tracks<PwmHandle<'_>> {
+        PwmStack::drives(self)
+    }
+
+    fn advance_to(&self, until: Instant) -> Result<(), RunError> {
+        PwmStack::advance_to(self, until).map_err(|e| RunError::Executive(e.to_string()))
+    }
+}
+
 /// The executive over a stack's devices.
 pub(crate) type StackExecutive<'a, S> =
     crate::start::FaultedExecutive<<S as Stack>::Drive<'a>, <S as Stack>::Sonar<'a>, AnyIdentifier>;
@@ -266,8 +292,8 @@ fn injected<S: Stack>(exec: StackExecutive<'_, S>, clock: &Clock, stack: &S) -> 
     metrics
 }
 
-/// Evaluates `$body` with `$st` bound to the scenario's stack (functional
-/// or register level) built with `$seed`. A macro rather than a function:
+/// Evaluates `$body` with `$st` bound to the scenario's stack (functional,
+/// register or pwm level) built with `$seed`. A macro rather than a function:
 /// the body is generic over the stack type, which a closure cannot be.
 macro_rules! on_stack {
     ($s:expr, $seed:expr, |$st:ident| $body:expr) => {{
@@ -285,6 +311,11 @@ macro_rules! on_stack {
                     $s.faults_config()?.bus,
                 )
                 .map_err(|e| invalid_config("stack", &e))?;
+                $body
+            }
+            StackLevel::Pwm => {
+                let $st =
+                    &PwmStack::new(&config, $seed).map_err(|e| invalid_config("stack", &e))?;
                 $body
             }
         }

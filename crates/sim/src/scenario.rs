@@ -160,7 +160,10 @@ impl Faults {
 pub struct StackSection {
     /// `"functional"`: the plant's drive loops through simulated hal drives;
     /// `"register"`: the HCTL-1100 drivers over the DG96 bus cycles on the
-    /// 8255 model, to two emulated HCTL-1100s closing the motors' loops.
+    /// 8255 model, to two emulated HCTL-1100s closing the motors' loops;
+    /// `"pwm"`: two software drives (`crosstrack-pwm-drive`) closing the same
+    /// motors' loops at the physics step through simulated PWM channels,
+    /// direction pins and 16-bit counters.
     pub level: String,
 }
 
@@ -179,6 +182,8 @@ pub enum StackLevel {
     Functional,
     /// Drivers, bus cycles, board model and chip emulators.
     Register,
+    /// Software drive loops on PWM, pins and counters (`crate::pwm`).
+    Pwm,
 }
 
 /// `[plant]`: the robot.
@@ -715,9 +720,10 @@ impl Scenario {
         match self.stack.level.as_str() {
             "functional" => Ok(StackLevel::Functional),
             "register" => Ok(StackLevel::Register),
+            "pwm" => Ok(StackLevel::Pwm),
             other => Err(invalid(
                 "stack.level",
-                format!("unknown level `{other}` (expected `functional` or `register`)"),
+                format!("unknown level `{other}` (expected `functional`, `register` or `pwm`)"),
             )),
         }
     }
