@@ -23,12 +23,14 @@ use crosstrack_core::degraded::detect::{
     Consecutive, EncoderCheck, MotionLimits, Repeats, Stall, TickTiming, Timing,
 };
 use crosstrack_core::degraded::{Action, Fault, FaultSet, Monitor, MonitorConfig};
-use crosstrack_core::identifier::Identifier;
+use crosstrack_core::identifier::{Heading, Identifier};
 use crosstrack_core::independent::IndependentP;
 use crosstrack_core::supervisor::{Supervisor, SupervisorInput, SupervisorStep, TimedHeading};
 use crosstrack_core::time::{Duration, Instant};
 use crosstrack_core::tracks::Tracks;
-use crosstrack_hal::orientation::{self, Echo, OrientationSensor, SonarId};
+use crosstrack_hal::orientation::{
+    self, Echo, HeadingSample, HeadingSensor, NoHeading, OrientationSensor, SonarId,
+};
 use crosstrack_hal::track_drive::{self, Mode, TrackDrive};
 use crosstrack_sonar::{Motion, Orientation, TwinSonar};
 
@@ -83,6 +85,18 @@ pub enum Control<I> {
     Independent(IndependentP),
 }
 
+/// Which heading the identifier is given.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Default)]
+pub enum HeadingSource {
+    /// The twin-sonar estimator's heading relative to the wall (the
+    /// paper's).
+    #[default]
+    Sonar,
+    /// The [`HeadingSensor`]'s (an IMU), relative to its reference: the
+    /// robot must have been parallel to the path then.
+    Sensor,
+}
+
 /// Schedule and geometry.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ExecutiveConfig {
@@ -109,12 +123,15 @@ pub struct ExecutiveConfig {
     pub drive_failures: u32,
     /// Identical ranges in a row that make a sonar stuck (default 6).
     pub stuck_repeats: u32,
+    /// Where the identifier's heading comes from (default the sonars).
+    pub identify_with: HeadingSource,
 }
 
 impl Default for ExecutiveConfig {
     /// 30 ms, 600 mm gauge, default command limits, 16 pings per tick, the
     /// default degraded-mode policy, 30 % jitter, a stall after 1 s below
-    /// 2 mm/s, drives failed after 3 periods, a sonar stuck after 6 repeats.
+    /// 2 mm/s, drives failed after 3 periods, a sonar stuck after 6 repeats,
+    /// the identifier on the sonars' heading.
     fn default() -> Self {
         Self {
             control_period: Duration::from_millis(30),
@@ -128,6 +145,7 @@ impl Default for ExecutiveConfig {
             stall_after: Duration::from_secs(1),
             drive_failures: 3,
             stuck_repeats: Repeats::DEFAULT_LIMIT,
+            identify_with: HeadingSource::Sonar,
         }
     }
 }
@@ -153,10 +171,15 @@ pub struct Report {
     pub supervisor: Option<SupervisorStep>,
     /// The twin-sonar orientation, when current.
     pub orientation: Option<Orientation>,
+    /// The heading sensor's heading (an IMU), when it has one.
+    pub heading_sample: Option<HeadingSample>,
     /// The odometry pose.
     pub pose: Pose,
     /// Sonar errors seen in this tick (they never stop control).
     pub sonar_errors: u8,
+    /// `true` when the heading sensor failed in this tick (it never stops
+    /// control).
+    pub heading_error: bool,
     /// `true` when the command shaper had no live target.
     pub timed_out: bool,
     /// The degraded-mode action applied in this tick.
@@ -165,14 +188,16 @@ pub struct Report {
     pub faults: FaultSet,
 }
 
-/// The executive: the only place that ticks.
+/// The executive: the only place that ticks. `H` is an optional heading
+/// sensor beside the sonars (none by default).
 #[derive(Debug)]
-pub struct Executive<L, R, S, I> {
+pub struct Executive<L, R, S, I, H = NoHeading> {
     config: ExecutiveConfig,
     left: L,
     right: R,
     sonar: S,
     estimator: TwinSonar,
+    heading: H,
     control: Control<I>,
     shaper: CommandShaper,
     odometry: DeadReckoning,
@@ -209,6 +234,32 @@ where
         estimator: TwinSonar,
         control: Control<I>,
     ) -> Result<Self, ExecError> {
+        Executive::with_heading(config, left, right, sonar, estimator, NoHeading, control)
+    }
+}
+
+impl<L, R, S, I, H> Executive<L, R, S, I, H>
+where
+    L: TrackDrive,
+    R: TrackDrive,
+    S: OrientationSensor,
+    I: Identifier,
+    H: HeadingSensor,
+{
+    /// [`Executive::new`] with a heading sensor beside the sonars, polled
+    /// every tick (see [`ExecutiveConfig::identify_with`]).
+    ///
+    /// # Errors
+    /// [`ExecError::Control`] if the configuration is invalid.
+    pub fn with_heading(
+        config: ExecutiveConfig,
+        left: L,
+        right: R,
+        sonar: S,
+        estimator: TwinSonar,
+        heading: H,
+        control: Control<I>,
+    ) -> Result<Self, ExecError> {
         let shaper = CommandShaper::new(config.limits).map_err(ExecError::Control)?;
         let odometry =
             DeadReckoning::new(config.gauge_mm, Pose::default()).map_err(ExecError::Control)?;
@@ -232,6 +283,7 @@ where
             right,
             sonar,
             estimator,
+            heading,
             control,
             shaper,
             odometry,
@@ -372,10 +424,31 @@ where
         );
         let sonar_errors = self.drain_sonar(motion, &mut faults);
         let orientation = self.estimator.current(now);
-        let wants_sonar = matches!(&self.control, Control::Hybrid(sup)
+        // Still: nothing commanded in the last period and nothing moving
+        // (a gyro learns its bias then).
+        let still =
+            self.last_command.max_abs() == 0.0 && measured.max_abs() < self.config.stall_still_mm_s;
+        let (heading_sample, heading_error) = match self.heading.heading(now, still) {
+            Ok(sample) => (sample, false),
+            Err(_) => (None, true),
+        };
+        let chosen = match self.config.identify_with {
+            HeadingSource::Sonar => orientation.map(|o| TimedHeading {
+                at: o.at,
+                heading: o.heading,
+            }),
+            HeadingSource::Sensor => heading_sample.map(|h| TimedHeading {
+                at: h.at,
+                heading: Heading {
+                    rad: h.rad,
+                    std_rad: h.std_rad(),
+                },
+            }),
+        };
+        let wants_heading = matches!(&self.control, Control::Hybrid(sup)
             if matches!(sup.mode(), crosstrack_core::supervisor::Mode::Identifying
                 | crosstrack_core::supervisor::Mode::Converged));
-        if wants_sonar && orientation.is_none() {
+        if wants_heading && chosen.is_none() {
             faults.insert(Fault::SonarLost);
         }
 
@@ -391,12 +464,7 @@ where
             self.monitor.report(fault, now);
         }
         let action = self.monitor.update(now);
-        let heading = orientation
-            .filter(|_| !action.freezes_identifier())
-            .map(|o| TimedHeading {
-                at: o.at,
-                heading: o.heading,
-            });
+        let heading = chosen.filter(|_| !action.freezes_identifier());
 
         let (command, coupling, supervisor) = match action {
             Action::Stop | Action::LatchedStop => {
@@ -443,8 +511,10 @@ where
             coupling,
             supervisor,
             orientation,
+            heading_sample,
             pose,
             sonar_errors,
+            heading_error,
             timed_out: shaped.timed_out,
             action,
             faults,
@@ -588,6 +658,12 @@ where
     #[must_use]
     pub const fn estimator(&self) -> &TwinSonar {
         &self.estimator
+    }
+
+    /// The heading sensor (a board's fast loop updates a gyro through it
+    /// between ticks).
+    pub fn heading_mut(&mut self) -> &mut H {
+        &mut self.heading
     }
 
     /// The two drives, for maintenance between ticks (a position preset,

@@ -121,6 +121,14 @@ impl<'c, T: Read + Write + 'c> Stack for BridgedStack<'c, T> {
         = Link<'c, T>
     where
         Self: 'a;
+    type Heading<'a>
+        = crosstrack_hal::orientation::NoHeading
+    where
+        Self: 'a;
+
+    fn heading(&self) -> crosstrack_hal::orientation::NoHeading {
+        crosstrack_hal::orientation::NoHeading
+    }
 
     fn drives(&self) -> Tracks<Self::Drive<'_>> {
         Tracks::new(

@@ -23,15 +23,29 @@
 //! `τ·v̇ = K·r·u − v`, the functional drive loop, except that the integral
 //! removes the load droop (a PI loop is stiff, the functional model's
 //! proportional one is not).
+//!
+//! # The IMU
+//!
+//! An emulated LSM6DSO ([`crosstrack_imu::emulator`]) on a simulated I2C
+//! bus measures the body's yaw rate (the plant's heading change over each
+//! physics step) plus a bias (constant, plus a rate random walk) and white
+//! noise of the configured density ([`ImuModel`]); the real driver reads it
+//! and a [`GyroHeading`] integrates it at every physics step (a board's
+//! fast loop), learning its bias while the executive says the robot is
+//! still. The executive reads the heading through an [`ImuHandle`].
 
 use core::cell::{Cell, RefCell};
 use core::convert::Infallible;
 
 use crosstrack_core::Error;
+use crosstrack_core::rand::Rng;
 use crosstrack_core::time::Instant;
 use crosstrack_core::tracks::Tracks;
 use crosstrack_hal::encoder::{self, QuadratureCounter};
 use crosstrack_hal::shared::Shared;
+use crosstrack_imu::emulator::Emulator;
+use crosstrack_imu::lsm6dso::I2cInterface;
+use crosstrack_imu::{Address, Config, GyroConfig, GyroHeading, Lsm6dso};
 use crosstrack_pwm_drive::{DriveConfig, PiGains, PwmDrive, SignMagnitude};
 use embedded_hal::digital::{self, OutputPin};
 use embedded_hal::pwm::{self, SetDutyCycle};
@@ -116,6 +130,67 @@ pub type SimPwmDrive = PwmDrive<SimBridge, SimCounter>;
 /// The executive's handle on one drive (the stack runs its samples).
 pub type PwmHandle<'a> = Shared<'a, SimPwmDrive>;
 
+/// The simulated gyro's errors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ImuModel {
+    /// Bias (zero-rate level) at power-on, rad/s.
+    pub bias_rad_s: f32,
+    /// Rate noise density `N`, rad/s/√Hz: each sample's noise is `N·√f` at
+    /// the data rate `f`, so that integrating every sample walks by `N²`
+    /// rad²/s.
+    pub noise_density_rad_s_rt_hz: f32,
+    /// Bias instability as a rate random walk, rad/s/√s.
+    pub bias_walk_rad_s_rt_s: f32,
+}
+
+impl Default for ImuModel {
+    /// 0.5 °/s of bias and the heading's default noise density and bias
+    /// walk ([`GyroConfig::default`]).
+    fn default() -> Self {
+        let g = GyroConfig::default();
+        Self {
+            bias_rad_s: 0.5_f32.to_radians(),
+            noise_density_rad_s_rt_hz: g.noise_density_rad_s_rt_hz,
+            bias_walk_rad_s_rt_s: g.bias_walk_rad_s_rt_s,
+        }
+    }
+}
+
+/// The simulated IMU: the driver on the emulated part, under the heading.
+pub type SimImu = GyroHeading<Lsm6dso<I2cInterface<Emulator>>>;
+/// The executive's handle on the IMU's heading.
+pub type ImuHandle<'a> = Shared<'a, SimImu>;
+
+/// The random stream of the gyro's noise (the plant's are 1–4).
+const IMU_STREAM: u64 = 101;
+
+/// The gyro's errors as they evolve.
+#[derive(Debug)]
+struct GyroErrors {
+    model: ImuModel,
+    bias_rad_s: f32,
+    rng: Rng,
+}
+
+fn new_imu(model: &ImuModel) -> Result<SimImu, Error> {
+    let mut part = Lsm6dso::new_i2c(
+        Emulator::new(Address::High),
+        Address::High,
+        Config::default(),
+    );
+    part.init()
+        .map_err(|_| Error::InvalidState("the LSM6DSO emulator refused its initialisation"))?;
+    GyroHeading::new(
+        part,
+        GyroConfig {
+            noise_density_rad_s_rt_hz: model.noise_density_rad_s_rt_hz,
+            bias_walk_rad_s_rt_s: model.bias_walk_rad_s_rt_s,
+            ..GyroConfig::default()
+        },
+    )
+    .map_err(Error::InvalidParameter)
+}
+
 /// The duty the bridge applies, `[−1, 1]`.
 fn bridge_duty(bridge: &mut SimBridge) -> f32 {
     let (pwm, direction, _) = bridge.parts_mut();
@@ -165,6 +240,8 @@ pub struct PwmStack {
     plant: RefCell<Plant>,
     drives: Tracks<RefCell<SimPwmDrive>>,
     configs: Tracks<DriveConfig>,
+    imu: RefCell<SimImu>,
+    gyro: RefCell<GyroErrors>,
 }
 
 fn new_drive(config: DriveConfig) -> Result<SimPwmDrive, Error> {
@@ -183,7 +260,7 @@ impl PwmStack {
     /// # Errors
     /// As [`pwm_level`] and [`Plant::new`].
     pub fn new(functional: &PlantConfig, seed: u64) -> Result<Self, Error> {
-        Self::with_tuning(functional, seed, |c| c)
+        Self::with_tuning(functional, seed, ImuModel::default(), |c| c)
     }
 
     /// [`PwmStack::new`] with each drive's configuration passed through
@@ -195,6 +272,7 @@ impl PwmStack {
     pub fn with_tuning(
         functional: &PlantConfig,
         seed: u64,
+        imu: ImuModel,
         tune: impl Fn(DriveConfig) -> DriveConfig,
     ) -> Result<Self, Error> {
         let (plant, configs) = pwm_level(functional)?;
@@ -206,7 +284,25 @@ impl PwmStack {
                 RefCell::new(new_drive(configs.right)?),
             ),
             configs,
+            imu: RefCell::new(new_imu(&imu)?),
+            gyro: RefCell::new(GyroErrors {
+                model: imu,
+                bias_rad_s: imu.bias_rad_s,
+                rng: Rng::substream(seed, IMU_STREAM),
+            }),
         })
+    }
+
+    /// The executive's handle on the IMU's heading.
+    #[must_use]
+    pub fn imu(&self) -> ImuHandle<'_> {
+        Shared::new(&self.imu)
+    }
+
+    /// The IMU (its heading and the emulated part).
+    #[must_use]
+    pub const fn imu_cell(&self) -> &RefCell<SimImu> {
+        &self.imu
     }
 
     /// The plant.
@@ -237,7 +333,8 @@ impl PwmStack {
     }
 
     /// A brown-out: both drives lose their state (uninitialised, bridges
-    /// off) and the motors get no command.
+    /// off) and the motors get no command; the IMU restarts (its bias is
+    /// learnt again at the next standstill).
     ///
     /// # Errors
     /// [`Error::InvalidState`] if a drive is borrowed.
@@ -249,12 +346,15 @@ impl PwmStack {
         ] {
             *cell.try_borrow_mut().map_err(|_| busy)? = new_drive(config)?;
         }
+        let model = self.gyro.try_borrow().map_err(|_| busy)?.model;
+        *self.imu.try_borrow_mut().map_err(|_| busy)? = new_imu(&model)?;
         Ok(())
     }
 
-    /// Runs the physics and both drive loops in lockstep until `until`:
-    /// at each physics step each drive samples its counter and writes its
-    /// bridge, and the bridges' duties drive the motors.
+    /// Runs the physics, both drive loops and the IMU in lockstep until
+    /// `until`: at each physics step each drive samples its counter and
+    /// writes its bridge, the bridges' duties drive the motors, and the
+    /// gyro measures the step's yaw rate, which the heading integrates.
     ///
     /// # Errors
     /// [`Error::InvalidState`] if the plant or a drive is borrowed.
@@ -263,7 +363,14 @@ impl PwmStack {
         let mut plant = self.plant.try_borrow_mut().map_err(|_| busy)?;
         let mut left = self.drives.left.try_borrow_mut().map_err(|_| busy)?;
         let mut right = self.drives.right.try_borrow_mut().map_err(|_| busy)?;
+        let mut imu = self.imu.try_borrow_mut().map_err(|_| busy)?;
+        let mut gyro = self.gyro.try_borrow_mut().map_err(|_| busy)?;
+        let h = plant.step_s();
+        let rate_hz = imu.gyro_mut().sample_period_s().recip();
+        let noise = gyro.model.noise_density_rad_s_rt_hz * libm::sqrtf(rate_hz);
+        let walk = gyro.model.bias_walk_rad_s_rt_s * libm::sqrtf(h);
         while plant.now() < until {
+            let theta = plant.pose().theta_rad;
             let counts = plant.encoder_counts();
             let duty = |d: &mut SimPwmDrive, count: i64| {
                 d.counter_mut().set(count);
@@ -278,6 +385,16 @@ impl PwmStack {
             );
             plant.set_command(command);
             plant.step();
+            let yaw_rate = (plant.pose().theta_rad - theta) / h;
+            let g = &mut *gyro;
+            g.bias_rad_s += walk * g.rng.normal();
+            let measured = yaw_rate + g.bias_rad_s + noise * g.rng.normal();
+            imu.gyro_mut()
+                .interface_mut()
+                .bus_mut()
+                .advance(h, [0.0, 0.0, measured]);
+            // A gyro error shows in the executive's next heading call.
+            let _ = imu.update(plant.now());
         }
         Ok(())
     }

@@ -4,7 +4,9 @@
 //!
 //! # Phases
 //!
-//! 1. **Identify** (mode `hybrid`, no forced `c_r`): for `identify.duration_s`
+//! 1. **Identify** (mode `hybrid`, no forced `c_r`): after a standstill of
+//!    `stack.imu_standstill_s` when the IMU is the heading (`stack.heading =
+//!    "imu"`), for `identify.duration_s`
 //!    each track is commanded `base + amplitude·sin(2πt/period)` mm/s while
 //!    the supervisor identifies `C_R` from the sonar headings; at the end the
 //!    supervisor fixes the best acceptable calibration.
@@ -40,7 +42,7 @@ use crosstrack_executive::{Control, ExecError, Executive, Report};
 use crosstrack_faults::Schedule;
 use crosstrack_sonar::TwinSonar;
 
-use crosstrack_hal::orientation::OrientationSensor;
+use crosstrack_hal::orientation::{HeadingSensor, NoHeading, OrientationSensor};
 use crosstrack_hal::track_drive::TrackDrive;
 
 use crate::devices::{Side, SimDrive, SimSonar};
@@ -50,7 +52,7 @@ use crate::metrics::{
     Summary, TraceRow,
 };
 use crate::plant::{Plant, Truth};
-use crate::pwm::{PwmHandle, PwmStack};
+use crate::pwm::{ImuHandle, PwmHandle, PwmStack};
 use crate::register::{HctlLoop, RegisterDrive, RegisterStack};
 use crate::scenario::{DriveMode, IdentifierKind, Scenario, ScenarioError, StackLevel};
 
@@ -113,11 +115,19 @@ pub(crate) trait Stack {
     where
         Self: 'a;
 
+    /// The heading sensor of this stack (an IMU, or none).
+    type Heading<'a>: HeadingSensor
+    where
+        Self: 'a;
+
     /// The two track drives.
     fn drives(&self) -> Tracks<Self::Drive<'_>>;
 
     /// The sonar pair.
     fn sonar(&self) -> Self::Sonar<'_>;
+
+    /// The heading sensor.
+    fn heading(&self) -> Self::Heading<'_>;
 
     /// The plant's true state now (what the runs are scored against).
     fn truth(&self) -> Result<Truth, RunError>;
@@ -167,6 +177,11 @@ impl Functional {
 impl Stack for Functional {
     type Drive<'a> = SimDrive<'a>;
     type Sonar<'a> = SimSonar<'a>;
+    type Heading<'a> = NoHeading;
+
+    fn heading(&self) -> NoHeading {
+        NoHeading
+    }
 
     fn brown_out(&self) -> Result<(), RunError> {
         self.0
@@ -203,6 +218,11 @@ impl Stack for Functional {
 impl Stack for RegisterStack {
     type Drive<'a> = RegisterDrive<'a>;
     type Sonar<'a> = SimSonar<'a>;
+    type Heading<'a> = NoHeading;
+
+    fn heading(&self) -> NoHeading {
+        NoHeading
+    }
 
     fn brown_out(&self) -> Result<(), RunError> {
         let mut bus = self
@@ -241,6 +261,11 @@ impl Stack for RegisterStack {
 impl Stack for PwmStack {
     type Drive<'a> = PwmHandle<'a>;
     type Sonar<'a> = SimSonar<'a>;
+    type Heading<'a> = ImuHandle<'a>;
+
+    fn heading(&self) -> ImuHandle<'_> {
+        PwmStack::imu(self)
+    }
 
     fn brown_out(&self) -> Result<(), RunError> {
         PwmStack::brown_out(self).map_err(|e| RunError::Executive(e.to_string()))
@@ -264,8 +289,12 @@ impl Stack for PwmStack {
 }
 
 /// The executive over a stack's devices.
-pub(crate) type StackExecutive<'a, S> =
-    crate::start::FaultedExecutive<<S as Stack>::Drive<'a>, <S as Stack>::Sonar<'a>, AnyIdentifier>;
+pub(crate) type StackExecutive<'a, S> = crate::start::FaultedExecutive<
+    <S as Stack>::Drive<'a>,
+    <S as Stack>::Sonar<'a>,
+    AnyIdentifier,
+    <S as Stack>::Heading<'a>,
+>;
 
 /// What was injected into one phase or run, and what the monitor saw.
 fn injected<S: Stack>(exec: StackExecutive<'_, S>, clock: &Clock, stack: &S) -> FaultMetrics {
@@ -314,8 +343,8 @@ macro_rules! on_stack {
                 $body
             }
             StackLevel::Pwm => {
-                let $st =
-                    &PwmStack::new(&config, $seed).map_err(|e| invalid_config("stack", &e))?;
+                let $st = &PwmStack::with_tuning(&config, $seed, $s.imu_model()?, |c| c)
+                    .map_err(|e| invalid_config("stack", &e))?;
                 $body
             }
         }
@@ -385,11 +414,16 @@ pub(crate) fn executive_with_gauge<'a, S: Stack>(
         s.controller.command_limit_mm_s,
         s.drive.accel_mm_s2,
     );
+    let config = crosstrack_executive::ExecutiveConfig {
+        identify_with: s.heading_source()?,
+        ..config
+    };
     let now = stack.truth()?.at;
-    crate::start::executive(
+    crate::start::executive_with_heading(
         config,
         stack.drives(),
         stack.sonar(),
+        stack.heading(),
         crate::start::DeviceFaults {
             drive: faults.drive,
             sonar: faults.sonar,
@@ -653,6 +687,15 @@ pub(crate) fn identification_phase<S: Stack>(
     let id = &s.identify;
     let path = Path::line(0.0, 0.0, 0.0).map_err(|e| invalid_config("plant", &e))?;
     let (mut converged_at, mut max_err, mut sum_err, mut n_err) = (None, 0.0_f64, 0.0_f64, 0_u32);
+    // With an IMU heading, the robot first stands still while the gyro
+    // learns its bias; the command and the phase's clock start after it.
+    let standstill = f64::from(s.identify_standstill_s()?);
+    while clock.secs() - start < standstill {
+        exec.set_target(clock.now, Tracks::both(0.0))?;
+        exec.tick(clock.now)?;
+        clock.advance(stack)?;
+    }
+    let start = clock.secs();
     while clock.secs() - start < f64::from(id.duration_s) {
         let t = clock.secs() - start;
         let v = f64::from(id.base_mm_s)
@@ -856,14 +899,14 @@ pub(crate) fn drive_phase<S: Stack>(
 }
 
 #[allow(clippy::too_many_arguments)]
-fn row<L: TrackDrive, R: TrackDrive, O: OrientationSensor>(
+fn row<L: TrackDrive, R: TrackDrive, O: OrientationSensor, H: HeadingSensor>(
     s: &Scenario,
     t_s: f64,
     phase: TracePhase,
     run: u32,
     report: &Report,
     state: &Truth,
-    exec: &Executive<L, R, O, AnyIdentifier>,
+    exec: &Executive<L, R, O, AnyIdentifier, H>,
     path: &Path,
     progress_mm: f32,
 ) -> TraceRow {

@@ -165,12 +165,30 @@ pub struct StackSection {
     /// motors' loops at the physics step through simulated PWM channels,
     /// direction pins and 16-bit counters.
     pub level: String,
+    /// Which heading the identifier uses: `"sonar"` (the twin sonars' wall
+    /// heading, every level) or `"imu"` (level `pwm` only: the simulated
+    /// LSM6DSO's integrated gyro, `crosstrack-imu`). Default `"sonar"`.
+    pub heading: String,
+    /// `heading = "imu"`: the robot stands still this long at the start of
+    /// the identification phase while the gyro learns its bias, s (`≥ 1`,
+    /// the heading's minimum standstill). Default 2.
+    pub imu_standstill_s: f32,
+    /// The simulated gyro's bias (zero-rate level), °/s. Default 0.5 (the
+    /// LSM6DSO's is within ±1).
+    pub imu_bias_deg_s: f32,
+    /// The simulated gyro's rate noise density, mdps/√Hz (`> 0`; the
+    /// heading is told the same). Default 3.8 (the LSM6DSO's typical).
+    pub imu_noise_mdps_rt_hz: f32,
 }
 
 impl Default for StackSection {
     fn default() -> Self {
         Self {
             level: "functional".to_string(),
+            heading: "sonar".to_string(),
+            imu_standstill_s: 2.0,
+            imu_bias_deg_s: 0.5,
+            imu_noise_mdps_rt_hz: 3.8,
         }
     }
 }
@@ -591,6 +609,8 @@ impl Scenario {
     pub fn validate(&self) -> Result<(), ScenarioError> {
         self.plant_config()?;
         self.stack_level()?;
+        self.heading_source()?;
+        self.imu_model()?;
         self.drive_mode()?;
         self.identifier_kind()?;
         self.mrac_config()?;
@@ -710,6 +730,63 @@ impl Scenario {
                 ),
             )),
         }
+    }
+
+    /// `[stack] heading` as the executive takes it.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for an unknown source, or `"imu"` at a
+    /// level without the IMU model.
+    pub fn heading_source(&self) -> Result<crosstrack_executive::HeadingSource, ScenarioError> {
+        use crosstrack_executive::HeadingSource;
+        match self.stack.heading.as_str() {
+            "sonar" => Ok(HeadingSource::Sonar),
+            "imu" if self.stack_level()? == StackLevel::Pwm => Ok(HeadingSource::Sensor),
+            "imu" => Err(invalid(
+                "stack.heading",
+                "the IMU is simulated at level `pwm` only",
+            )),
+            other => Err(invalid(
+                "stack.heading",
+                format!("unknown heading `{other}` (expected `sonar` or `imu`)"),
+            )),
+        }
+    }
+
+    /// `[stack] imu_*` as the pwm stack's gyro model takes them.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] naming the bad key.
+    pub fn imu_model(&self) -> Result<crate::pwm::ImuModel, ScenarioError> {
+        let st = &self.stack;
+        if !(st.imu_standstill_s.is_finite() && st.imu_standstill_s >= 1.0) {
+            return Err(invalid(
+                "stack.imu_standstill_s",
+                "must be at least 1 s (the heading's minimum standstill)",
+            ));
+        }
+        finite("stack.imu_bias_deg_s", st.imu_bias_deg_s)?;
+        positive("stack.imu_noise_mdps_rt_hz", st.imu_noise_mdps_rt_hz)?;
+        Ok(crate::pwm::ImuModel {
+            bias_rad_s: st.imu_bias_deg_s.to_radians(),
+            noise_density_rad_s_rt_hz: (st.imu_noise_mdps_rt_hz * 1e-3).to_radians(),
+            ..crate::pwm::ImuModel::default()
+        })
+    }
+
+    /// The identification phase's standstill before its command, s: the
+    /// IMU's (`[stack] imu_standstill_s`) when it is the heading, else 0.
+    ///
+    /// # Errors
+    /// As [`Scenario::heading_source`] and [`Scenario::imu_model`].
+    pub fn identify_standstill_s(&self) -> Result<f32, ScenarioError> {
+        Ok(match self.heading_source()? {
+            crosstrack_executive::HeadingSource::Sensor => {
+                self.imu_model()?;
+                self.stack.imu_standstill_s
+            }
+            _ => 0.0,
+        })
     }
 
     /// `[stack] level`.

@@ -14,7 +14,7 @@ use crosstrack_core::time::Duration;
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::{Control, ExecError, Executive, ExecutiveConfig};
 use crosstrack_faults::{DriveFaults, FaultyDrive, FaultySonar, SonarFaults};
-use crosstrack_hal::orientation::OrientationSensor;
+use crosstrack_hal::orientation::{HeadingSensor, NoHeading, OrientationSensor};
 use crosstrack_hal::track_drive::TrackDrive;
 use crosstrack_sonar::TwinSonar;
 
@@ -24,8 +24,10 @@ use crosstrack_sonar::TwinSonar;
 /// level waits alike, so that they all tick at the same instants.
 pub const START_UP: Duration = Duration::from_millis(1);
 
-/// The executive over a run's devices, behind the fault injectors.
-pub type FaultedExecutive<D, S, I> = Executive<FaultyDrive<D>, FaultyDrive<D>, FaultySonar<S>, I>;
+/// The executive over a run's devices, behind the fault injectors (the
+/// heading sensor `H`, if any, is not faulted).
+pub type FaultedExecutive<D, S, I, H = NoHeading> =
+    Executive<FaultyDrive<D>, FaultyDrive<D>, FaultySonar<S>, I, H>;
 
 /// The faults injected into a run's devices (default: none).
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -83,12 +85,41 @@ where
     I: Identifier,
     E: From<ExecError>,
 {
-    let mut exec = Executive::new(
+    executive_with_heading(
+        config, drives, sonar, NoHeading, faults, seed, estimator, control, advance,
+    )
+}
+
+/// [`executive`] with a heading sensor beside the sonars (an IMU).
+///
+/// # Errors
+/// As [`executive`].
+#[allow(clippy::too_many_arguments)]
+pub fn executive_with_heading<D, S, I, H, E>(
+    config: ExecutiveConfig,
+    drives: Tracks<D>,
+    sonar: S,
+    heading: H,
+    faults: DeviceFaults,
+    seed: u64,
+    estimator: TwinSonar,
+    control: Control<I>,
+    advance: impl FnOnce(Duration) -> Result<(), E>,
+) -> Result<FaultedExecutive<D, S, I, H>, E>
+where
+    D: TrackDrive,
+    S: OrientationSensor,
+    I: Identifier,
+    H: HeadingSensor,
+    E: From<ExecError>,
+{
+    let mut exec = Executive::with_heading(
         config,
         FaultyDrive::new(drives.left, faults.drive, seed.wrapping_add(1)),
         FaultyDrive::new(drives.right, faults.drive, seed.wrapping_add(2)),
         FaultySonar::new(sonar, faults.sonar, seed),
         estimator,
+        heading,
         control,
     )?;
     advance(START_UP)?;

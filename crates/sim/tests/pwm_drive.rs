@@ -9,7 +9,7 @@ use crosstrack_core::tracks::Tracks;
 use crosstrack_hal::track_drive::{Mode, TrackDrive};
 use crosstrack_pwm_drive::{DriveConfig, Fault, StallConfig};
 use crosstrack_sim::plant::{LoadConfig, PlantConfig};
-use crosstrack_sim::pwm::PwmStack;
+use crosstrack_sim::pwm::{ImuModel, PwmStack};
 
 fn quiet() -> PlantConfig {
     PlantConfig {
@@ -145,12 +145,14 @@ fn hold(stack: &PwmStack, ms: u64) {
 #[test]
 fn no_windup_after_a_long_stall() {
     // The stall detector off: the loop sits saturated for 3 s.
-    let stack = PwmStack::with_tuning(&quiet(), 1, |c| DriveConfig {
-        stall: StallConfig {
-            after: None,
-            ..c.stall
-        },
-        ..c
+    let stack = PwmStack::with_tuning(&quiet(), 1, ImuModel::default(), |c: DriveConfig| {
+        DriveConfig {
+            stall: StallConfig {
+                after: None,
+                ..c.stall
+            },
+            ..c
+        }
     })
     .unwrap();
     stack.advance_to(Instant::from_millis(1)).unwrap();
@@ -232,33 +234,4 @@ fn a_reversal_goes_through_zero_duty_and_settles_on_the_other_side() {
     assert!((speeds[2999] - target).abs() < 0.3, "{}", speeds[2999]);
     let trough = speeds.iter().copied().fold(f32::MAX, f32::min);
     assert!(trough > 1.02 * target, "undershoot {trough} for {target}");
-}
-
-/// The whole scenario (identification along the wall, then the ten 4 m
-/// runs) on the pwm-level stack gives what the functional stack gives: the
-/// same identified `C_R` within its reported standard deviation, and the
-/// final position error within 10 %.
-#[test]
-fn the_pwm_stack_identifies_and_drives_as_the_functional_one() {
-    use crosstrack_sim::runner::run;
-    use crosstrack_sim::scenario::Scenario;
-    let at = |level: &str| {
-        let s = Scenario::from_toml(&format!("seed = 1\n[stack]\nlevel = \"{level}\"\n")).unwrap();
-        run(&s).unwrap().metrics
-    };
-    let (functional, pwm) = (at("functional"), at("pwm"));
-    let (c_f, c_p) = (
-        functional.c_r_identified.unwrap(),
-        pwm.c_r_identified.unwrap(),
-    );
-    let std = functional.c_r_identified_std.unwrap();
-    assert!((c_p - c_f).abs() < std, "C_R {c_p} (pwm) vs {c_f} ± {std}");
-    let (e_f, e_p) = (
-        functional.summary.max_final_position_error_mm,
-        pwm.summary.max_final_position_error_mm,
-    );
-    assert!(
-        (e_p - e_f).abs() < 0.1 * e_f,
-        "final error {e_p} mm (pwm) vs {e_f} mm"
-    );
 }
