@@ -276,14 +276,17 @@ impl<B: Bridge, C: QuadratureCounter> PwmDrive<B, C> {
             Mode::IntegralVelocity => {
                 let dv = self.config.acceleration_mm_s2 * period_s;
                 let r = self.reference_mm_s;
-                target.clamp(r - dv, r + dv)
+                // max/min, not clamp: no panic path for any configuration.
+                target.max(r - dv).min(r + dv)
             }
             Mode::Position | Mode::Trapezoid => {
                 #[allow(clippy::cast_precision_loss)]
                 let error_mm =
                     self.hold.saturating_sub(position) as f32 / self.config.counts_per_mm;
                 let max = scale * self.config.max_speed_mm_s;
-                (self.config.position_gain_per_s * error_mm).clamp(-max, max)
+                (self.config.position_gain_per_s * error_mm)
+                    .max(-max)
+                    .min(max)
             }
             _ => return Ok(idle),
         };

@@ -212,7 +212,9 @@ impl VelocityLoop {
         // Conditional integration: hold the integral while the clamp is
         // pushed further.
         let pushes_further = (clamped_high && error > 0.0) || (clamped_low && error < 0.0);
-        let integral = (self.integral + gains.ki * error * dt_s).clamp(-limit, limit);
+        let integral = (self.integral + gains.ki * error * dt_s)
+            .max(-limit)
+            .min(limit);
 
         if !duty.is_finite() {
             duty = 0.0;
