@@ -666,6 +666,12 @@ where
         &mut self.heading
     }
 
+    /// The sonar pair (a board's fast loop services a rangefinder pair
+    /// through it between ticks).
+    pub fn sonar_mut(&mut self) -> &mut S {
+        &mut self.sonar
+    }
+
     /// The two drives, for maintenance between ticks (a position preset,
     /// diagnostics). A position changed between ticks reads as motion: do
     /// it before the first tick after [`Executive::start`].
