@@ -212,7 +212,9 @@ fn a_reversal_goes_through_zero_duty_and_settles_on_the_other_side() {
     record(&stack, 2000);
     command(&stack, -40.0);
     let (mut duties, mut speeds) = (Vec::new(), Vec::new());
-    for _ in 0..3000 {
+    // Saturated on the way (80 mm/s × kp is beyond the duty limit), the
+    // loop then settles with the motor's 1 s mode: 5 s.
+    for _ in 0..5000 {
         let t = stack.plant().borrow().now();
         stack
             .advance_to(t.saturating_add(crosstrack_core::time::Duration::from_millis(1)))
@@ -231,7 +233,7 @@ fn a_reversal_goes_through_zero_duty_and_settles_on_the_other_side() {
     }
     assert!(duties.contains(&0.0), "the reversal passed through 0");
     let target = -40.0 * scale(&stack);
-    assert!((speeds[2999] - target).abs() < 0.3, "{}", speeds[2999]);
+    assert!((speeds[4999] - target).abs() < 0.1, "{}", speeds[4999]);
     let trough = speeds.iter().copied().fold(f32::MAX, f32::min);
     assert!(trough > 1.02 * target, "undershoot {trough} for {target}");
 }
