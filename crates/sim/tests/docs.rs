@@ -85,8 +85,14 @@ fn the_listed_options_are_the_accepted_ones() {
             continue;
         };
         let (section, name) = k.path.rsplit_once('.').unwrap();
+        // Options that need another key: the IMU is simulated at level pwm.
+        let needs = if k.path == "stack.heading" {
+            "level = \"pwm\"\n"
+        } else {
+            ""
+        };
         for o in options {
-            let text = format!("[{section}]\n{name} = \"{o}\"\n");
+            let text = format!("[{section}]\n{needs}{name} = \"{o}\"\n");
             Scenario::from_toml(&text).unwrap_or_else(|e| panic!("{text}: {e}"));
         }
         let text = format!("[{section}]\n{name} = \"not-an-option\"\n");

@@ -717,8 +717,32 @@ pub const KEYS: &[Key] = &[
     key(
         "stack.level",
         "",
-        Range::OneOf(&["functional", "register"]),
-        "`\"functional\"`: simulated hal drives on the plant's drive loops; `\"register\"`: the HCTL-1100 drivers over the DG96 bus cycles to two emulated chips.",
+        Range::OneOf(&["functional", "register", "pwm"]),
+        "`\"functional\"`: simulated hal drives on the plant's drive loops; `\"register\"`: the HCTL-1100 drivers over the DG96 bus cycles to two emulated chips; `\"pwm\"`: two software drives (`crosstrack-pwm-drive`) on the same bare motors through simulated PWM channels, direction pins and 16-bit counters.",
+    ),
+    key(
+        "stack.heading",
+        "",
+        Range::OneOf(&["sonar", "imu"]),
+        "Which heading the identifier uses: the twin sonars' wall heading (every level) or the simulated LSM6DSO's integrated gyro (level `pwm` only).",
+    ),
+    key(
+        "stack.imu_standstill_s",
+        "s",
+        closed(1.0, 600.0),
+        "`heading = \"imu\"`: the robot stands still this long at the start of identification while the gyro learns its bias.",
+    ),
+    key(
+        "stack.imu_bias_deg_s",
+        "°/s",
+        closed(-30.0, 30.0),
+        "The simulated gyro's bias (zero-rate level).",
+    ),
+    key(
+        "stack.imu_noise_mdps_rt_hz",
+        "mdps/√Hz",
+        above(0.0, 1000.0),
+        "The simulated gyro's rate noise density (the heading is told the same).",
     ),
     // [faults]
     key(
