@@ -433,23 +433,26 @@ mod tests {
         );
     }
 
-    #[test]
-    fn the_legend_goes_where_there_is_no_data() {
-        let rising = Series {
-            label: "run",
-            points: (0..=100).map(|i| (f64::from(i), f64::from(i))).collect(),
-            color: 0,
-            dashed: false,
-        };
-        let chart = Chart {
+    fn chart(points: Vec<(f64, f64)>) -> Chart<'static> {
+        Chart {
             title: "",
             x_label: "",
             y_label: "",
-            series: vec![rising],
+            series: vec![Series {
+                label: "run",
+                points,
+                color: 0,
+                dashed: false,
+            }],
             bands: vec![],
-        };
-        let (x, y) = chart.bounds();
-        let (corner, y2) = chart.legend_layout(x, y);
+        }
+    }
+
+    #[test]
+    fn the_legend_goes_where_there_is_no_data() {
+        let rising = chart((0..=100).map(|i| (f64::from(i), f64::from(i))).collect());
+        let (x, y) = rising.bounds();
+        let (corner, y2) = rising.legend_layout(x, y);
         // A line from lower left to upper right leaves the other corners free.
         assert!(
             matches!(corner, Corner::UpperLeft | Corner::LowerRight),
@@ -457,21 +460,9 @@ mod tests {
         );
         assert_eq!(y2, y);
         // Data in every corner: headroom is added above it.
-        let corners = Series {
-            label: "x",
-            points: vec![(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)],
-            color: 0,
-            dashed: false,
-        };
-        let chart = Chart {
-            title: "",
-            x_label: "",
-            y_label: "",
-            series: vec![corners],
-            bands: vec![],
-        };
-        let (x, y) = chart.bounds();
-        let (_, y2) = chart.legend_layout(x, y);
+        let corners = chart(vec![(0.0, 0.0), (0.0, 1.0), (1.0, 0.0), (1.0, 1.0)]);
+        let (x, y) = corners.bounds();
+        let (_, y2) = corners.legend_layout(x, y);
         assert!(y2.1 > y.1);
     }
 }
