@@ -399,7 +399,8 @@ fn report(r: &Results, options: &Options) -> String {
     }
     let _ = writeln!(
         w,
-        "\nWith the effective gauge χ·b known. The Cramér–Rao bound counts the sonar's white heading noise only; the \
+        "\nWith the effective gauge known (χ·b on the encoders' scale, χ·b/(1 − i)); drive gains fitted on an \
+         excitation run. The Cramér–Rao bound counts the sonar's white heading noise only; the \
          terrain's random load also makes the heading a random walk, which no estimator can average away (the RLS's \
          reported std includes it: see `docs/reproduction.md`).\n"
     );
