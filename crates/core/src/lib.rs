@@ -32,6 +32,8 @@ pub mod rand;
 pub mod rls;
 pub mod supervisor;
 pub mod time;
+pub mod track_geometry;
 pub mod tracks;
+pub mod twist;
 
 pub use error::{Error, Result};

@@ -407,39 +407,76 @@ pub(crate) fn supervisor(
     .map_err(|e| invalid_config("drive.c_r", &e))
 }
 
-/// Runs `scenario` (already validated by [`Scenario::from_toml`]).
+/// Runs `scenario` (already validated by [`Scenario::from_toml`]) and
+/// returns its metrics with the whole trace.
 ///
 /// # Errors
 /// [`RunError`] for an invalid scenario or a failed simulation.
 pub fn run(scenario: &Scenario) -> Result<Outcome, RunError> {
+    let mut trace = Vec::new();
+    let metrics = run_into(scenario, &mut trace)?;
+    Ok(Outcome { metrics, trace })
+}
+
+/// Runs `scenario`, handing every trace row to `trace` in order as it is
+/// made (the identification phase period by period, the straight runs one
+/// after the other), so that a caller can stream the trace to disk instead
+/// of holding it. The runs are simulated in parallel a batch at a time
+/// ([`RUN_BATCH`] per thread), so at most that many runs' rows are held.
+///
+/// # Errors
+/// [`RunError`] for an invalid scenario or a failed simulation.
+pub fn run_into(
+    scenario: &Scenario,
+    trace: &mut impl Extend<TraceRow>,
+) -> Result<Metrics, RunError> {
     scenario.validate()?;
     let know = knowledge(scenario)?;
-    let mut trace = Vec::new();
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         Some(on_stack!(scenario, scenario.seed, |st| {
-            identification_phase(scenario, &know, st, &mut trace, &mut memory)
+            identification_phase(scenario, &know, st, trace, &mut memory)
         })?)
     } else {
         None
     };
     let c_r = c_r_used(scenario, &memory, Instant::ZERO)?;
-    let results: Vec<Phase> = (0..scenario.drive.runs)
-        .into_par_iter()
-        .map(|run| {
-            let mut rows = Vec::new();
-            let seed = run_seed(scenario.seed, run);
-            let (metrics, faults) = on_stack!(scenario, seed, |st| drive_phase(
-                scenario, &know, st, run, &memory, &mut rows
-            ))?;
-            Ok((metrics, faults, rows))
-        })
-        .collect::<Result<_, RunError>>()?;
-    outcome(scenario, &know, identified, c_r, results, trace)
+    let batch = u32::try_from(rayon::current_num_threads().saturating_mul(RUN_BATCH))
+        .unwrap_or(u32::MAX)
+        .max(1);
+    let mut results = Vec::new();
+    let mut first = 0;
+    while first < scenario.drive.runs {
+        let last = first.saturating_add(batch).min(scenario.drive.runs);
+        let phases: Vec<Phase> = (first..last)
+            .into_par_iter()
+            .map(|run| {
+                let mut rows = Vec::new();
+                let seed = run_seed(scenario.seed, run);
+                let (metrics, faults) = on_stack!(scenario, seed, |st| drive_phase(
+                    scenario, &know, st, run, &memory, &mut rows
+                ))?;
+                Ok((metrics, faults, rows))
+            })
+            .collect::<Result<_, RunError>>()?;
+        for (metrics, faults, rows) in phases {
+            trace.extend(rows);
+            results.push((metrics, faults));
+        }
+        first = last;
+    }
+    metrics(scenario, &know, identified, c_r, results)
 }
+
+/// Straight runs simulated at once per worker thread by [`run_into`]: the
+/// rows of `threads × RUN_BATCH` runs are held before they are handed on.
+pub const RUN_BATCH: usize = 2;
 
 /// One straight run's metrics, injected faults and trace.
 type Phase = (RunMetrics, FaultMetrics, Vec<TraceRow>);
+
+/// One straight run's metrics and injected faults.
+type RunResult = (RunMetrics, FaultMetrics);
 
 /// Runs `scenario` with the controller here and the robot behind `client`:
 /// an emulator (`crosstrack emulate`) serving the same scenario's `[plant]`
@@ -456,8 +493,43 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     scenario: &Scenario,
     client: crosstrack_dg96::bridge::host::BridgeClient<T>,
 ) -> Result<Outcome, RunError> {
-    use crate::bridged::{BridgedStack, prepare};
+    let mut trace = Vec::new();
+    let metrics = run_bridged_into(scenario, client, &mut trace)?;
+    Ok(Outcome { metrics, trace })
+}
+
+/// [`run_bridged`], handing every trace row to `trace` as it is made (see
+/// [`run_into`]).
+///
+/// # Errors
+/// As [`run_bridged`].
+pub fn run_bridged_into<T: std::io::Read + std::io::Write>(
+    scenario: &Scenario,
+    client: crosstrack_dg96::bridge::host::BridgeClient<T>,
+    trace: &mut impl Extend<TraceRow>,
+) -> Result<Metrics, RunError> {
+    use crate::bridged::{BridgedStack, prepare, same_robot};
     scenario.validate()?;
+    let faults = scenario.faults_config()?;
+    for (set, key, why) in [
+        (
+            faults.bus.error_rate > 0.0,
+            "faults.bus_error_rate",
+            "the DG96 bus is in the emulator, beyond the link; run in process with [stack] level = \"register\" to fault it",
+        ),
+        (
+            faults.power_cut_at.is_some(),
+            "faults.power_cut_at_s",
+            "the bridge protocol has no brown-out; run in process to cut the power",
+        ),
+    ] {
+        if set {
+            return Err(RunError::Scenario(ScenarioError::Invalid {
+                key,
+                reason: format!("cannot apply over a link ({why})"),
+            }));
+        }
+    }
     let config = scenario.plant_config()?;
     let link = crosstrack_faults::LinkFaults {
         bit_error_rate: scenario.faults_config()?.link_bit_error_rate,
@@ -469,6 +541,7 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
         settings,
     );
     prepare(&mut client, config.sonar.mounting.baseline_mm)?;
+    same_robot(scenario, &mut client)?;
     let client = RefCell::new(client);
     let know = if knowledge::needs_excitation(scenario)? {
         let seed = knowledge::excitation_seed(scenario.seed);
@@ -477,7 +550,6 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     } else {
         Knowledge::plant(scenario)?
     };
-    let mut trace = Vec::new();
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         let stack = BridgedStack::new(&client, &config, scenario.seed)?;
@@ -485,7 +557,7 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
             scenario,
             &know,
             &stack,
-            &mut trace,
+            trace,
             &mut memory,
         )?)
     } else {
@@ -495,14 +567,12 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     let mut results = Vec::new();
     for run in 0..scenario.drive.runs {
         let stack = BridgedStack::new(&client, &config, run_seed(scenario.seed, run))?;
-        let mut rows = Vec::new();
-        let (metrics, faults) = drive_phase(scenario, &know, &stack, run, &memory, &mut rows)?;
-        results.push((metrics, faults, rows));
+        results.push(drive_phase(scenario, &know, &stack, run, &memory, trace)?);
     }
-    let mut outcome = outcome(scenario, &know, identified, c_r, results, trace)?;
-    outcome.metrics.faults.injected.link_bits_flipped =
+    let mut metrics = metrics(scenario, &know, identified, c_r, results)?;
+    metrics.faults.injected.link_bits_flipped =
         client.into_inner().into_inner().counts().bits_flipped;
-    Ok(outcome)
+    Ok(metrics)
 }
 
 /// The identification phase's metrics and the calibration the supervisor
@@ -531,15 +601,14 @@ fn c_r_used(scenario: &Scenario, memory: &Memory, now: Instant) -> Result<f64, S
     })
 }
 
-/// `metrics.json` and the whole trace, from the phases' results.
-fn outcome(
+/// `metrics.json`, from the phases' results.
+fn metrics(
     scenario: &Scenario,
     know: &Knowledge,
     identified: Option<(Identified, FaultMetrics)>,
     c_r_used: f64,
-    results: Vec<Phase>,
-    mut trace: Vec<TraceRow>,
-) -> Result<Outcome, RunError> {
+    results: Vec<RunResult>,
+) -> Result<Metrics, RunError> {
     let mut fault_metrics = FaultMetrics::default();
     let (identification, calibration) = match identified {
         Some(((m, c), faults)) => {
@@ -549,29 +618,42 @@ fn outcome(
         None => (None, None),
     };
     let mut runs = Vec::with_capacity(results.len());
-    for (metrics, faults, rows) in results {
+    for (metrics, faults) in results {
         runs.push(metrics);
         fault_metrics.add(&faults);
-        trace.extend(rows);
     }
     let summary = Summary::of(&runs);
     let plant = scenario.plant_config()?;
-    Ok(Outcome {
-        metrics: Metrics {
-            c_r_true: f64::from(plant.c_r_at(scenario.drive.speed_mm_s)),
-            c_r_true_identify: f64::from(plant.c_r_at(scenario.identify.base_mm_s)),
-            gauge_true_mm: f64::from(plant.gauge_true_mm()),
-            controller_model: ControllerModel::of(know),
-            c_r_identified: calibration.map(|c| f64::from(c.c_r())),
-            c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
-            c_r_used,
-            identification,
-            runs,
-            summary,
-            faults: fault_metrics,
-        },
-        trace,
+    Ok(Metrics {
+        c_r_true: f64::from(plant.c_r_at(scenario.drive.speed_mm_s)),
+        c_r_true_identify: f64::from(plant.c_r_at(scenario.identify.base_mm_s)),
+        gauge_true_mm: f64::from(plant.gauge_true_mm()),
+        controller_model: ControllerModel::of(know),
+        c_r_identified: calibration.map(|c| f64::from(c.c_r())),
+        c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
+        c_r_used,
+        identification,
+        runs,
+        summary,
+        faults: fault_metrics,
     })
+}
+
+/// The identification phase on the scenario's stack (after the excitation
+/// run if the drive gains are fitted).
+fn identify_phase_on_stack(
+    scenario: &Scenario,
+    trace: &mut impl Extend<TraceRow>,
+) -> Result<Identified, RunError> {
+    let know = knowledge(scenario)?;
+    on_stack!(scenario, scenario.seed, |st| identification_phase(
+        scenario,
+        &know,
+        st,
+        trace,
+        &mut Memory::new()
+    ))
+    .map(|(identified, _)| identified)
 }
 
 /// The identification phase alone (no straight runs, after the
@@ -582,15 +664,7 @@ fn outcome(
 /// [`RunError`].
 pub fn identify_only(scenario: &Scenario) -> Result<Identified, RunError> {
     scenario.validate()?;
-    let know = knowledge(scenario)?;
-    on_stack!(scenario, scenario.seed, |st| identification_phase(
-        scenario,
-        &know,
-        st,
-        &mut Vec::new(),
-        &mut Memory::new()
-    ))
-    .map(|(identified, _)| identified)
+    identify_phase_on_stack(scenario, &mut crate::metrics::Discard)
 }
 
 /// The seed of straight run `run` (the identification phase uses `seed`).
@@ -644,7 +718,7 @@ pub(crate) fn identification_phase<S: Stack>(
     s: &Scenario,
     know: &Knowledge,
     stack: &S,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
     memory: &mut Memory,
 ) -> Result<(Identified, FaultMetrics), RunError> {
     let seed = s.seed;
@@ -674,7 +748,7 @@ pub(crate) fn identification_phase<S: Stack>(
             n_err = n_err.saturating_add(1); // a tick count: cannot reach u32::MAX
         }
         let along = truth.pose.x_mm;
-        trace.push(row(
+        trace.extend(Some(row(
             know,
             clock.secs(),
             TracePhase::Identify,
@@ -684,7 +758,7 @@ pub(crate) fn identification_phase<S: Stack>(
             &exec,
             &path,
             along,
-        ));
+        )));
         clock.advance(stack)?;
     }
     let Control::Hybrid(sup) = exec.control_mut() else {
@@ -693,16 +767,19 @@ pub(crate) fn identification_phase<S: Stack>(
         ));
     };
     let updates = crosstrack_core::identifier::Identifier::estimate(sup.identifier()).updates;
-    let calibration = match sup.fix() {
+    // The paper's procedure applies the identifier's final estimate, converged
+    // or not; the scenario's own choice is [identify] accept_unconverged.
+    let calibration = match sup.fix_unconverged() {
         Event::Fixed { calibration, .. } => calibration,
         _ => None,
     };
-    if let Some(c) = calibration.filter(|c| {
+    let usable = calibration.filter(|c| {
         crosstrack_executive::calibration::worth_storing(
             c,
             crosstrack_executive::calibration::STORE_MAX_C_R_STD,
         )
-    }) {
+    });
+    if let Some(c) = usable {
         // The robot's memory: stored once, read back by every run.
         let record = crosstrack_executive::calibration::record(&c, &know.model, know.tau_s);
         memory
@@ -728,6 +805,7 @@ pub(crate) fn identification_phase<S: Stack>(
                 } else {
                     0.0
                 },
+                usable: usable.is_some(),
             },
             calibration,
         ),
@@ -764,7 +842,7 @@ pub(crate) fn drive_phase<S: Stack>(
     stack: &S,
     run: u32,
     memory: &Memory,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
 ) -> Result<(RunMetrics, FaultMetrics), RunError> {
     let seed = run_seed(s.seed, run);
     let c_r = c_r_used(s, memory, stack.truth()?.at)?;
@@ -820,7 +898,7 @@ pub(crate) fn drive_phase<S: Stack>(
             diff_sum += f64::from(report.measured_mm_s.difference());
             diff_n = diff_n.saturating_add(1); // a tick count: cannot reach u32::MAX
         }
-        trace.push(row(
+        trace.extend(Some(row(
             know,
             clock.secs(),
             TracePhase::Drive,
@@ -830,7 +908,7 @@ pub(crate) fn drive_phase<S: Stack>(
             &exec,
             &path,
             progress,
-        ));
+        )));
         let stopped =
             !go && report.measured_mm_s.max_abs() < 0.5 && report.command_mm_s.max_abs() < 0.5;
         clock.advance(stack)?;
