@@ -219,8 +219,9 @@ fn heading_closures(
 ) -> Result<([f64; 2], [f64; 3], usize)> {
     #[allow(clippy::cast_possible_truncation)]
     let b_n = robot.gauge_mm as f32;
-    let mut config = EstimatorConfig::new(b_n);
-    config.walk = HeadingWalk::NONE;
+    // A closure's variance is estimated by the fit itself (restricted ML),
+    // so the estimator is told it: no random walk to learn on top.
+    let mut config = EstimatorConfig::with_known_walk(b_n, HeadingWalk::NONE);
     #[allow(clippy::cast_possible_truncation)]
     let std = (closure_std_rad / std::f64::consts::SQRT_2) as f32;
     config.max_heading_std_rad = config.max_heading_std_rad.max(2.0 * std);

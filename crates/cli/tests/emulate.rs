@@ -15,8 +15,10 @@ use std::time::{Duration, Instant};
 
 // 20 s of MRAC identify C_R, but not certainly enough to store it: the
 // comparison is of the whole pipeline, so that is accepted here.
+// 20 s of identification is too short for the joint estimator to converge;
+// its final estimate is applied anyway so the runs test the link.
 const SCENARIO: &str = "seed = 3\n\
-[identify]\nduration_s = 20.0\nrequired = false\n\
+[identify]\nduration_s = 20.0\nrequired = false\napply_unconverged = true\n\
 [drive]\ndistance_mm = 1000.0\nruns = 2\n";
 
 fn crosstrack() -> Command {

@@ -89,6 +89,12 @@ pub struct SupervisorConfig {
     pub max_control_step: Duration,
     /// A heading older than this at an identification tick is not used.
     pub heading_max_age: Duration,
+    /// A motion-using identifier is fed a heading at most this often: the
+    /// twin sonars complete a pair with every ping (every 40 ms), so
+    /// consecutive pairs share a ping and their errors are correlated;
+    /// headings at least one full pair apart (80 ms) are independent and
+    /// carry the same information.
+    pub heading_interval: Duration,
     /// No usable heading for this long: Identifying degrades, Converged fixes.
     pub degrade_after: Duration,
     /// Shortest identification before convergence may be declared.
@@ -125,6 +131,7 @@ impl Default for SupervisorConfig {
             identification_period: Duration::from_millis(500),
             max_control_step: Duration::from_millis(90),
             heading_max_age: Duration::from_millis(250),
+            heading_interval: Duration::from_millis(70),
             degrade_after: Duration::from_secs(5),
             min_identification: Duration::from_secs(10),
             max_identification: None,
@@ -517,7 +524,13 @@ impl<I: Identifier> Supervisor<I> {
         heading: Option<TimedHeading>,
     ) {
         let secs = span.as_secs_f32();
-        let new = heading.filter(|h| self.last_fed_heading.is_none_or(|t| h.at > t));
+        let interval = self.config.heading_interval;
+        let new = heading.filter(|h| {
+            self.last_fed_heading.is_none_or(|t| {
+                h.at.checked_duration_since(t)
+                    .is_some_and(|d| d >= interval)
+            })
+        });
         let Some(h) = new else {
             let _ = self.identifier.observe_motion(measured.scale(secs), span);
             return;

@@ -276,6 +276,14 @@ impl HeadingWalk {
     }
 }
 
+/// How many levels of the heading's random walk the estimator weighs.
+pub const WALK_HYPOTHESES: usize = 5;
+
+/// The default levels, rad² per mm driven: none, then one decade apart
+/// from 1e-11 (a heading wander of 0.006°/√m) to 1e-8 (0.18°/√m), which
+/// spans smooth floors to loose ground.
+pub const WALK_GRID_PER_MM: [f32; WALK_HYPOTHESES] = [0.0, 1e-11, 1e-10, 1e-9, 1e-8];
+
 /// Prior knowledge of the geometry: a mean and a standard deviation for
 /// each parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -298,8 +306,14 @@ pub struct EstimatorConfig {
     pub nominal_gauge_mm: f32,
     /// What is known before any heading.
     pub prior: Prior,
-    /// The heading's random walk.
+    /// The heading's random walk that every hypothesis has.
     pub walk: HeadingWalk,
+    /// The hypotheses of the walk's unknown level, rad² per mm driven, each
+    /// `>= 0`, added to `walk.per_mm`: the estimator runs one filter per
+    /// hypothesis and weighs them by the likelihood of the headings
+    /// (multiple-model estimation), so the level is learnt from the data.
+    /// Equal values make it one filter.
+    pub walk_grid_per_mm: [f32; WALK_HYPOTHESES],
     /// Largest heading standard deviation used, rad, `> 0`.
     pub max_heading_std_rad: f32,
     /// An innovation beyond this many of its standard deviations is a glitch
@@ -313,9 +327,10 @@ pub struct EstimatorConfig {
 impl EstimatorConfig {
     /// Defaults for a robot of nominal gauge `nominal_gauge_mm` (mm): prior
     /// `C_R = 1 ± 0.05` and the nominal gauge ± 50 % (skid steering expands
-    /// it by up to about 1.6), no heading random walk, headings up to 0.05
-    /// rad (≈ 3°) of standard deviation, a 6-sigma glitch gate, re-anchoring
-    /// after 5 glitches in a row.
+    /// it by up to about 1.6), the heading's random walk learnt among
+    /// [`WALK_GRID_PER_MM`], headings up to 0.05 rad (≈ 3°) of standard
+    /// deviation, a 6-sigma glitch gate, re-anchoring after 5 glitches in a
+    /// row.
     #[must_use]
     pub const fn new(nominal_gauge_mm: f32) -> Self {
         Self {
@@ -326,10 +341,21 @@ impl EstimatorConfig {
                 gauge_rel_std: 0.5,
             },
             walk: HeadingWalk::NONE,
+            walk_grid_per_mm: WALK_GRID_PER_MM,
             max_heading_std_rad: 0.05,
             gate_sigma: 6.0,
             max_consecutive_rejects: 5,
         }
+    }
+
+    /// As [`EstimatorConfig::new`], with the walk known to be
+    /// `walk` (a single filter, no learnt level).
+    #[must_use]
+    pub const fn with_known_walk(nominal_gauge_mm: f32, walk: HeadingWalk) -> Self {
+        let mut c = Self::new(nominal_gauge_mm);
+        c.walk = walk;
+        c.walk_grid_per_mm = [0.0; WALK_HYPOTHESES];
+        c
     }
 
     /// Checks every field.
@@ -345,6 +371,9 @@ impl EstimatorConfig {
             return Err(Error::InvalidParameter("gauge_rel_std"));
         }
         self.walk.validate()?;
+        for &q in &self.walk_grid_per_mm {
+            non_negative_param(q, "walk_grid_per_mm")?;
+        }
         positive_param(self.max_heading_std_rad, "max_heading_std_rad")?;
         positive_param(self.gate_sigma, "gate_sigma")?;
         if self.max_consecutive_rejects == 0 {
@@ -421,6 +450,9 @@ pub struct GeometryEstimate {
     pub gauge_std_mm: f32,
     /// Correlation of the `C_R` and gauge estimates (dimensionless).
     pub correlation: f32,
+    /// The heading's random walk per mm driven that the headings support,
+    /// rad²/mm (the likelihood-weighted mean of the hypotheses).
+    pub walk_per_mm: f32,
     /// Headings that updated the estimate.
     pub updates: u32,
     /// Headings rejected as glitches.
@@ -429,18 +461,80 @@ pub struct GeometryEstimate {
     pub invalid: u32,
 }
 
-/// The joint estimator of `C_R` and the effective gauge (module docs).
-#[derive(Debug, Clone, PartialEq)]
-pub struct GeometryEstimator {
-    config: EstimatorConfig,
+/// One hypothesis of the walk's level: its filter and how well it has
+/// predicted the headings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Hypothesis {
+    /// Walk level added per mm driven, rad²/mm.
+    per_mm: f32,
     theta: f32,
     gains: Gains,
     /// Covariance of `(θ, g, h)`: `[θθ, θg, θh, gg, gh, hh]`.
     p: [f32; 6],
+    /// Log-likelihood of the headings so far, relative to the best
+    /// hypothesis (so `<= 0`, and 0 for the best).
+    log_lik: f32,
+}
+
+impl Hypothesis {
+    /// The heading and covariance propagated over the pending interval:
+    /// `θ + g·A + h·C`, `F·P·Fᵀ + Q` with `F = [[1, A, C], [0, 1, 0], [0, 0, 1]]`.
+    fn predicted(&self, pending: Regressors, walk: f32) -> (f32, [f32; 6]) {
+        let Regressors { a, c } = pending;
+        let [tt, tg, th, gg, gh, hh] = self.p;
+        let theta = self.theta + self.gains.heading_increment_rad(pending);
+        let tg2 = tg + a * gg + c * gh;
+        let th2 = th + a * gh + c * hh;
+        let tt2 = tt + 2.0 * (a * tg + c * th) + a * a * gg + 2.0 * a * c * gh + c * c * hh + walk;
+        (theta, [tt2, tg2, th2, gg, gh, hh])
+    }
+
+    /// Measurement update with innovation `nu` of variance `s` (for
+    /// `H = (1, 0, 0)`: `P − P₀P₀ᵀ/s`, then symmetric positive).
+    fn update(&mut self, theta: f32, p: [f32; 6], nu: f32, s: f32) {
+        let [tt, tg, th, gg, gh, hh] = p;
+        let (kt, kg, kh) = (tt / s, tg / s, th / s);
+        self.theta = theta + kt * nu;
+        self.gains.g += kg * nu;
+        self.gains.h += kh * nu;
+        self.p = positive([
+            tt - kt * tt,
+            tg - kt * tg,
+            th - kt * th,
+            gg - kg * tg,
+            gh - kg * th,
+            hh - kh * th,
+        ]);
+    }
+
+    fn forget_heading(&mut self) {
+        let [_, _, _, gg, gh, hh] = self.p;
+        self.theta = 0.0;
+        self.p = [UNKNOWN_VARIANCE, 0.0, 0.0, gg, gh, hh];
+    }
+
+    fn is_finite(&self) -> bool {
+        self.theta.is_finite()
+            && self.gains.g.is_finite()
+            && self.gains.h.is_finite()
+            && self.log_lik.is_finite()
+            && self.p.iter().all(|x| x.is_finite())
+    }
+}
+
+/// The joint estimator of `C_R` and the effective gauge (module docs).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeometryEstimator {
+    config: EstimatorConfig,
+    hypotheses: [Hypothesis; WALK_HYPOTHESES],
     anchored: bool,
-    /// Regressors and walk variance accumulated since the last heading.
+    /// Regressors accumulated since the last heading.
     pending: Regressors,
+    /// The walk variance every hypothesis adds over the pending interval
+    /// (rad²), and the distance driven in it (mm), which each hypothesis
+    /// multiplies by its own level.
     pending_walk: f32,
+    pending_mm: f32,
     consecutive_rejects: u8,
     updates: u32,
     glitches: u32,
@@ -460,14 +554,21 @@ impl GeometryEstimator {
     pub fn new(config: EstimatorConfig) -> Result<Self> {
         config.validate()?;
         let [gg, gh, hh] = config.prior_covariance();
+        let gains = config.prior.mean.gains(config.nominal_gauge_mm);
+        let hypothesis = |per_mm: f32| Hypothesis {
+            per_mm,
+            theta: 0.0,
+            gains,
+            p: [UNKNOWN_VARIANCE, 0.0, 0.0, gg, gh, hh],
+            log_lik: 0.0,
+        };
         Ok(Self {
             config,
-            theta: 0.0,
-            gains: config.prior.mean.gains(config.nominal_gauge_mm),
-            p: [UNKNOWN_VARIANCE, 0.0, 0.0, gg, gh, hh],
+            hypotheses: config.walk_grid_per_mm.map(hypothesis),
             anchored: false,
             pending: Regressors::default(),
             pending_walk: 0.0,
+            pending_mm: 0.0,
             consecutive_rejects: 0,
             updates: 0,
             glitches: 0,
@@ -507,25 +608,25 @@ impl GeometryEstimator {
         }
         let r = Regressors::of(d, self.config.nominal_gauge_mm);
         let w = self.config.walk;
+        let driven = 0.5 * libm::fabsf(d.sum());
         self.pending.a += r.a;
         self.pending.c += r.c;
-        self.pending_walk += w.per_rad * libm::fabsf(r.a)
-            + w.per_mm * 0.5 * libm::fabsf(d.sum())
-            + w.per_s * dt.as_secs_f32();
+        self.pending_mm += driven;
+        self.pending_walk +=
+            w.per_rad * libm::fabsf(r.a) + w.per_mm * driven + w.per_s * dt.as_secs_f32();
         Ok(())
     }
 
     /// Drops the heading reference, keeping everything learnt about the
-    /// geometry: call it when the heading changed for reasons the model does
-    /// not describe (a new run, the robot lifted, a new wall). The next
-    /// heading anchors.
+    /// geometry and the walk: call it when the heading changed for reasons
+    /// the model does not describe (a new run, the robot lifted, a new
+    /// wall). The next heading anchors.
     pub fn reanchor(&mut self) {
         self.anchored = false;
-        self.theta = 0.0;
-        let [_, _, _, gg, gh, hh] = self.p;
-        self.p = [UNKNOWN_VARIANCE, 0.0, 0.0, gg, gh, hh];
-        self.pending = Regressors::default();
-        self.pending_walk = 0.0;
+        for h in &mut self.hypotheses {
+            h.forget_heading();
+        }
+        self.clear_pending();
         self.consecutive_rejects = 0;
     }
 
@@ -556,10 +657,20 @@ impl GeometryEstimator {
         }
         let r = std * std;
         if !self.anchored {
-            self.anchor(heading.rad, r);
+            for h in &mut self.hypotheses {
+                let [_, _, _, gg, gh, hh] = h.p;
+                h.theta = heading.rad;
+                h.p = [r, 0.0, 0.0, gg, gh, hh];
+            }
+            self.anchored = true;
+            self.clear_pending();
+            self.consecutive_rejects = 0;
             return Ok(Measurement::Anchored);
         }
-        let (theta, p) = self.predicted();
+        // The glitch gate judges the most likely hypothesis's prediction.
+        let best = self.best();
+        let walk = |h: &Hypothesis| self.pending_walk + h.per_mm * self.pending_mm;
+        let (theta, p) = best.predicted(self.pending, walk(&best));
         let s = p[0] + r;
         let innovation = wrap_angle(heading.rad - theta);
         let nis = innovation * innovation / s;
@@ -575,15 +686,24 @@ impl GeometryEstimator {
             return Ok(Measurement::Rejected(Rejection::Glitch));
         }
         let before = self.clone();
-        self.theta = theta;
-        self.p = p;
-        self.update(innovation, s);
+        let mut top = f32::NEG_INFINITY;
+        let (pending, walks) = (self.pending, self.hypotheses.map(|h| walk(&h)));
+        for (h, w) in self.hypotheses.iter_mut().zip(walks) {
+            let (theta, p) = h.predicted(pending, w);
+            let s = p[0] + r;
+            let nu = wrap_angle(heading.rad - theta);
+            h.log_lik -= 0.5 * (libm::logf(s) + nu * nu / s);
+            h.update(theta, p, nu, s);
+            top = top.max(h.log_lik);
+        }
+        for h in &mut self.hypotheses {
+            h.log_lik -= top;
+        }
         self.nis_sum += nis;
         self.updates = self.updates.saturating_add(1);
         self.consecutive_rejects = 0;
-        self.pending = Regressors::default();
-        self.pending_walk = 0.0;
-        if !self.is_finite() {
+        self.clear_pending();
+        if !self.hypotheses.iter().all(Hypothesis::is_finite) || !self.nis_sum.is_finite() {
             *self = before;
             return Err(Error::InvalidInput("heading"));
         }
@@ -593,12 +713,30 @@ impl GeometryEstimator {
         })
     }
 
-    /// The current estimate.
+    /// The current estimate: the hypotheses' mixture, each weighted by its
+    /// likelihood.
     #[must_use]
     pub fn estimate(&self) -> GeometryEstimate {
         let b_n = self.config.nominal_gauge_mm;
-        let Gains { g, h } = self.gains;
-        let [_, _, _, gg, gh, hh] = self.p;
+        let (mut total, mut g, mut h, mut walk) = (0.0_f32, 0.0_f32, 0.0_f32, 0.0_f32);
+        for x in &self.hypotheses {
+            let w = libm::expf(x.log_lik);
+            total += w;
+            g += w * x.gains.g;
+            h += w * x.gains.h;
+            walk += w * x.per_mm;
+        }
+        // The best hypothesis has weight 1, so total >= 1.
+        let (g, h, walk) = (g / total, h / total, walk / total);
+        let (mut gg, mut gh, mut hh) = (0.0_f32, 0.0_f32, 0.0_f32);
+        for x in &self.hypotheses {
+            let w = libm::expf(x.log_lik) / total;
+            let [_, _, _, pgg, pgh, phh] = x.p;
+            let (dg, dh) = (x.gains.g - g, x.gains.h - h);
+            gg += w * (pgg + dg * dg);
+            gh += w * (pgh + dg * dh);
+            hh += w * (phh + dh * dh);
+        }
         // C_R = (g + h)/(g − h), b = b_n/g: first-order propagation.
         let den = (g - h) * (g - h);
         let (dc_dg, dc_dh) = (-2.0 * h / den, 2.0 * g / den);
@@ -626,10 +764,11 @@ impl GeometryEstimator {
         } else {
             0.0
         };
-        let geometry = Geometry::from_gains(self.gains, b_n).unwrap_or(self.config.prior.mean);
+        let gains = Gains { g, h };
+        let geometry = Geometry::from_gains(gains, b_n).unwrap_or(self.config.prior.mean);
         GeometryEstimate {
             geometry,
-            gains: self.gains,
+            gains,
             gains_covariance: [gg, gh, hh],
             c_r_std_bound,
             gauge_std_bound_mm,
@@ -637,6 +776,7 @@ impl GeometryEstimator {
             c_r_std: c_r_std_bound * scale,
             gauge_std_mm: gauge_std_bound_mm * scale,
             correlation,
+            walk_per_mm: self.config.walk.per_mm + walk,
             updates: self.updates,
             glitches: self.glitches,
             invalid: self.invalid,
@@ -644,56 +784,29 @@ impl GeometryEstimator {
     }
 
     /// The heading reference, once anchored, predicted to the end of the
-    /// distances accumulated so far (rad).
+    /// distances accumulated so far by the most likely hypothesis (rad).
     #[must_use]
     pub fn heading_rad(&self) -> Option<f32> {
-        self.anchored.then(|| self.predicted().0)
+        let b = self.best();
+        self.anchored
+            .then(|| b.theta + b.gains.heading_increment_rad(self.pending))
     }
 
-    fn anchor(&mut self, rad: f32, r: f32) {
-        self.theta = rad;
-        let [_, _, _, gg, gh, hh] = self.p;
-        self.p = [r, 0.0, 0.0, gg, gh, hh];
-        self.anchored = true;
+    /// The most likely hypothesis.
+    fn best(&self) -> Hypothesis {
+        let mut best = self.hypotheses[0];
+        for h in &self.hypotheses {
+            if h.log_lik > best.log_lik {
+                best = *h;
+            }
+        }
+        best
+    }
+
+    fn clear_pending(&mut self) {
         self.pending = Regressors::default();
         self.pending_walk = 0.0;
-        self.consecutive_rejects = 0;
-    }
-
-    /// The heading and covariance propagated over the pending interval:
-    /// `θ + g·A + h·C`, `F·P·Fᵀ + Q` with `F = [[1, A, C], [0, 1, 0], [0, 0, 1]]`.
-    fn predicted(&self) -> (f32, [f32; 6]) {
-        let Regressors { a, c } = self.pending;
-        let [tt, tg, th, gg, gh, hh] = self.p;
-        let theta = self.theta + self.gains.heading_increment_rad(self.pending);
-        let tg2 = tg + a * gg + c * gh;
-        let th2 = th + a * gh + c * hh;
-        let tt2 = tt
-            + 2.0 * (a * tg + c * th)
-            + a * a * gg
-            + 2.0 * a * c * gh
-            + c * c * hh
-            + self.pending_walk;
-        (theta, [tt2, tg2, th2, gg, gh, hh])
-    }
-
-    /// Measurement update of the heading with innovation `nu` and its
-    /// variance `s` (Joseph-equivalent form for `H = (1, 0, 0)`:
-    /// `P − P₀P₀ᵀ/s`, then symmetric positive).
-    fn update(&mut self, nu: f32, s: f32) {
-        let [tt, tg, th, gg, gh, hh] = self.p;
-        let (kt, kg, kh) = (tt / s, tg / s, th / s);
-        self.theta += kt * nu;
-        self.gains.g += kg * nu;
-        self.gains.h += kh * nu;
-        self.p = positive([
-            tt - kt * tt,
-            tg - kt * tg,
-            th - kt * th,
-            gg - kg * tg,
-            gh - kg * th,
-            hh - kh * th,
-        ]);
+        self.pending_mm = 0.0;
     }
 
     /// [`GeometryEstimator::measure`], remembering what it did for
@@ -702,13 +815,6 @@ impl GeometryEstimator {
         let m = self.measure(heading)?;
         self.last = Some(m);
         Ok(m)
-    }
-
-    fn is_finite(&self) -> bool {
-        self.theta.is_finite()
-            && self.gains.g.is_finite()
-            && self.gains.h.is_finite()
-            && self.p.iter().all(|x| x.is_finite())
     }
 }
 

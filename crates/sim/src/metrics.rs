@@ -27,12 +27,21 @@ pub struct Metrics {
     /// on the encoders' scale the heading sees `χ·b/(1 − i)`, with `i` the
     /// rolling-resistance slip: `PlantConfig::encoder_gauge_mm`).
     pub gauge_true_mm: f64,
+    /// The plant's effective gauge on the encoders' scale, `χ·b/(1 − i)`,
+    /// mm: what an estimator fed encoder increments finds
+    /// (`PlantConfig::encoder_gauge_mm`).
+    pub gauge_encoder_mm: f64,
     /// What the controller believed about the robot.
     pub controller_model: ControllerModel,
     /// The identified `C_R`, or `null` when nothing was identified.
     pub c_r_identified: Option<f64>,
     /// The identifier's own estimate of the spread of `c_r_identified`.
     pub c_r_identified_std: Option<f64>,
+    /// The identified effective gauge, mm, when the identifier estimates
+    /// it (`identifier = "joint"`); `null` otherwise.
+    pub gauge_identified_mm: Option<f64>,
+    /// Its standard deviation, mm.
+    pub gauge_identified_std_mm: Option<f64>,
     /// The `C_R` the straight runs used.
     pub c_r_used: f64,
     /// The identification phase, when there was one.
@@ -216,7 +225,7 @@ impl InjectedFaults {
 /// The identification phase.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct IdentificationMetrics {
-    /// `"mrac"` or `"rls"`.
+    /// `"joint"`, `"mrac"` or `"rls"`.
     pub identifier: String,
     /// Length of the phase, s.
     pub duration_s: f64,
@@ -233,6 +242,11 @@ pub struct IdentificationMetrics {
     /// that the straight runs drive with it; `false`: nothing usable was
     /// identified and they drive with `C_R = 1`.
     pub usable: bool,
+    /// Why the supervisor applied nothing at the end of the phase:
+    /// `"not_converged"` (an estimate that never met the convergence
+    /// condition, refused), `"nothing_acceptable"`, or `null` (a
+    /// calibration was applied).
+    pub refused: Option<&'static str>,
 }
 
 /// One straight run.

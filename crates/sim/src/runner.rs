@@ -34,8 +34,9 @@ use crosstrack_core::independent::IndependentP;
 use crosstrack_core::motion_error::{Path, decompose};
 use crosstrack_core::mrac::Mrac;
 use crosstrack_core::rls::Rls;
-use crosstrack_core::supervisor::{Event, Mode, Supervisor};
+use crosstrack_core::supervisor::{Event, Mode, Refusal, Supervisor};
 use crosstrack_core::time::{Duration, Instant};
+use crosstrack_core::track_geometry::{EstimatorConfig, GeometryEstimator};
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::{Control, ExecError, Executive, Report};
 use crosstrack_faults::Schedule;
@@ -372,8 +373,14 @@ pub fn knowledge(s: &Scenario) -> Result<Knowledge, RunError> {
     }
 }
 
-fn identifier(s: &Scenario) -> Result<AnyIdentifier, ScenarioError> {
+fn identifier(s: &Scenario, know: &Knowledge) -> Result<AnyIdentifier, ScenarioError> {
     Ok(match s.identifier_kind()? {
+        // The controller's nominal gauge is what the encoder distances are
+        // referred to; the estimator finds the effective one.
+        IdentifierKind::Joint => AnyIdentifier::Joint(
+            GeometryEstimator::new(EstimatorConfig::new(know.model.gauge_mm))
+                .map_err(|e| invalid_config("identify", &e))?,
+        ),
         IdentifierKind::Mrac => AnyIdentifier::Mrac(
             Mrac::new(s.mrac_config()?).map_err(|e| invalid_config("identify", &e))?,
         ),
@@ -464,7 +471,7 @@ pub(crate) fn supervisor(
 ) -> Result<Supervisor<AnyIdentifier>, ScenarioError> {
     let coupling = CrossCoupledPi::new(s.coupling_config()?, Compensation::UNITY)
         .map_err(|e| invalid_config("controller", &e))?;
-    let (config, model, id) = (s.supervisor_config()?, know.model, identifier(s)?);
+    let (config, model, id) = (s.supervisor_config()?, know.model, identifier(s, know)?);
     match fixed {
         None => Supervisor::identifying(config, model, coupling, id),
         Some(c) => Supervisor::fixed(config, model, coupling, id, c),
@@ -693,9 +700,12 @@ fn metrics(
         c_r_true: f64::from(plant.c_r_at(scenario.drive.speed_mm_s)),
         c_r_true_identify: f64::from(plant.c_r_at(scenario.identify.base_mm_s)),
         gauge_true_mm: f64::from(plant.gauge_true_mm()),
+        gauge_encoder_mm: f64::from(plant.encoder_gauge_mm()),
         controller_model: ControllerModel::of(know),
         c_r_identified: calibration.map(|c| f64::from(c.c_r())),
         c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
+        gauge_identified_mm: calibration.and_then(|c| c.gauge_mm).map(f64::from),
+        gauge_identified_std_mm: calibration.and_then(|c| c.gauge_std_mm).map(f64::from),
         c_r_used,
         identification,
         runs,
@@ -803,13 +813,15 @@ pub(crate) fn identification_phase<S: Stack>(
         clock.advance(stack)?;
     }
     let start = clock.secs();
+    let weave = f64::from(s.weave_mm_s()?);
     while clock.secs() - start < f64::from(id.duration_s) {
         let t = clock.secs() - start;
         let v = f64::from(id.base_mm_s)
             + f64::from(id.amplitude_mm_s)
                 * (std::f64::consts::TAU * t / f64::from(id.period_s)).sin();
+        let w = weave * (std::f64::consts::TAU * t / f64::from(id.weave_period_s)).sin();
         #[allow(clippy::cast_possible_truncation)]
-        exec.set_target(clock.now, Tracks::both(v as f32))?;
+        exec.set_target(clock.now, Tracks::new((v - w) as f32, (v + w) as f32))?;
         let report = exec.tick(clock.now)?;
         if let Some(Event::Converged(_)) = report.supervisor.and_then(|s| s.event) {
             converged_at = Some(t);
@@ -841,11 +853,21 @@ pub(crate) fn identification_phase<S: Stack>(
         ));
     };
     let updates = crosstrack_core::identifier::Identifier::estimate(sup.identifier()).updates;
-    // The paper's procedure applies the identifier's final estimate, converged
-    // or not; the scenario's own choice is [identify] accept_unconverged.
-    let calibration = match sup.fix_unconverged() {
-        Event::Fixed { calibration, .. } => calibration,
-        _ => None,
+    // The paper's procedure applies the identifier's final estimate,
+    // converged or not; the joint estimator's unconverged estimate is
+    // refused unless the scenario asks for it ([identify] apply_unconverged).
+    let fixed = if s.apply_unconverged()? {
+        sup.fix_unconverged()
+    } else {
+        sup.fix()
+    };
+    let (calibration, refused) = match fixed {
+        Event::Fixed {
+            calibration,
+            refused,
+            ..
+        } => (calibration, refused),
+        _ => (None, None),
     };
     let usable = calibration.filter(|c| {
         crosstrack_executive::calibration::worth_storing(
@@ -880,6 +902,10 @@ pub(crate) fn identification_phase<S: Stack>(
                     0.0
                 },
                 usable: usable.is_some(),
+                refused: refused.map(|r| match r {
+                    Refusal::NotConverged => "not_converged",
+                    _ => "nothing_acceptable",
+                }),
             },
             calibration,
         ),
@@ -1044,12 +1070,17 @@ fn row<L: TrackDrive, R: TrackDrive, O: OrientationSensor, H: HeadingSensor>(
     {
         let est = crosstrack_core::identifier::Identifier::estimate(sup.identifier());
         let model = know.model;
-        if let Ok(c) = model.calibrate(est.b_p, est.b_p_std, Compensation::UNITY) {
-            c_r_estimate = c.c_r();
-            c_r_std = c.c_r_std.unwrap_or(f32::NAN);
-        }
-        if let Ok(c) = model.calibrate(est.b_p_instant, None, Compensation::UNITY) {
-            c_r_instant = c.c_r();
+        if let Some(g) = crosstrack_core::identifier::Identifier::geometry(sup.identifier()) {
+            // The joint estimator's C_R is the radius ratio itself.
+            (c_r_estimate, c_r_instant, c_r_std) = (g.geometry.c_r, g.geometry.c_r, g.c_r_std);
+        } else {
+            if let Ok(c) = model.calibrate(est.b_p, est.b_p_std, Compensation::UNITY) {
+                c_r_estimate = c.c_r();
+                c_r_std = c.c_r_std.unwrap_or(f32::NAN);
+            }
+            if let Ok(c) = model.calibrate(est.b_p_instant, None, Compensation::UNITY) {
+                c_r_instant = c.c_r();
+            }
         }
     }
     let slip = state.slip;

@@ -465,8 +465,28 @@ pub struct IdentifySection {
     pub amplitude_mm_s: f32,
     /// Period of the sinusoid, s.
     pub period_s: f32,
-    /// `"mrac"` (the paper's) or `"rls"`.
+    /// `"mrac"` (the paper's, the default), `"rls"` (the paper's model,
+    /// least squares) — these two identify `B_p` on the straight run and
+    /// need the gauge known — or `"joint"` (`C_R` and the effective gauge
+    /// together, from every heading and every motion of a weave,
+    /// `crosstrack_core::track_geometry`).
     pub identifier: String,
+    /// Weave of the identification run: the tracks are commanded
+    /// `∓ weave_mm_s·sin(2πt/weave_period_s)` apart about their common
+    /// speed, so that the heading swings (±3° on the paper's robot at 8 mm/s)
+    /// and the gauge is excited as well as `C_R`, mm/s. Default: 8 for
+    /// `"joint"`, 0 (the paper's straight run) for `"mrac"` and `"rls"`,
+    /// which describe straight driving only.
+    pub weave_mm_s: Option<f32>,
+    /// Period of the weave, s.
+    pub weave_period_s: f32,
+    /// Whether an identification that never met the convergence condition
+    /// is applied at its end (the supervisor's `fix_unconverged`). Default:
+    /// `false` for `"joint"` (its reported std is honest: an unconverged
+    /// estimate is refused, the runs keep `C_R = 1` and say why), `true` for
+    /// `"mrac"` and `"rls"` (the paper's procedure applies the final
+    /// estimate).
+    pub apply_unconverged: Option<bool>,
     /// MRAC model gain `k`, 1/s.
     pub mrac_k: f32,
     /// MRAC normalised adaptation rate `γ`, 1/s (ignored when `mrac_k1` is set).
@@ -511,6 +531,9 @@ impl Default for IdentifySection {
             amplitude_mm_s: 5.0,
             period_s: 16.0,
             identifier: "mrac".to_string(),
+            weave_mm_s: None,
+            weave_period_s: 16.0,
+            apply_unconverged: None,
             mrac_k: m.k_per_s,
             mrac_gamma: gamma,
             mrac_k1: None,
@@ -662,6 +685,8 @@ pub enum IdentifierKind {
     Mrac,
     /// Recursive least squares.
     Rls,
+    /// The joint estimator of `C_R` and the effective gauge.
+    Joint,
 }
 
 fn invalid(key: &'static str, reason: impl Into<String>) -> ScenarioError {
@@ -1123,11 +1148,49 @@ impl Scenario {
         match self.identify.identifier.as_str() {
             "mrac" => Ok(IdentifierKind::Mrac),
             "rls" => Ok(IdentifierKind::Rls),
+            "joint" => Ok(IdentifierKind::Joint),
             other => Err(invalid(
                 "identify.identifier",
-                format!("unknown identifier `{other}` (expected `mrac` or `rls`)"),
+                format!("unknown identifier `{other}` (expected `joint`, `mrac` or `rls`)"),
             )),
         }
+    }
+
+    /// The identification run's weave amplitude, mm/s (`[identify]
+    /// weave_mm_s`, or its default for the identifier).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for an unknown identifier, a negative or
+    /// non-finite amplitude, or a weave with an identifier of `B_p`.
+    pub fn weave_mm_s(&self) -> Result<f32, ScenarioError> {
+        let kind = self.identifier_kind()?;
+        match self.identify.weave_mm_s {
+            None => Ok(if kind == IdentifierKind::Joint {
+                8.0
+            } else {
+                0.0
+            }),
+            Some(w) if !(w.is_finite() && w >= 0.0) => Err(invalid(
+                "identify.weave_mm_s",
+                "must be a finite amplitude >= 0",
+            )),
+            Some(w) if w > 0.0 && kind != IdentifierKind::Joint => Err(invalid(
+                "identify.weave_mm_s",
+                "the `mrac` and `rls` identifiers describe straight driving only: \
+                 a weave needs identifier = \"joint\"",
+            )),
+            Some(w) => Ok(w),
+        }
+    }
+
+    /// Whether an unconverged identification is applied (`[identify]
+    /// apply_unconverged`, or its default for the identifier).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for an unknown identifier.
+    pub fn apply_unconverged(&self) -> Result<bool, ScenarioError> {
+        let joint = self.identifier_kind()? == IdentifierKind::Joint;
+        Ok(self.identify.apply_unconverged.unwrap_or(!joint))
     }
 
     /// The plant's configuration.

@@ -17,7 +17,7 @@ fn parse(name: &str) -> Result<Scenario, ScenarioError> {
 }
 
 /// Seeds the parser accepts.
-const ACCEPTED: [&str; 10] = [
+const ACCEPTED: [&str; 11] = [
     "seed_default",
     "seed_empty",
     "seed_doc_example",
@@ -28,6 +28,7 @@ const ACCEPTED: [&str; 10] = [
     "seed_dotted_and_inline",
     "seed_faults",
     "seed_unseen_plant",
+    "seed_joint",
 ];
 
 /// Seeds the parser refuses, with the key the error names (empty for a
@@ -81,6 +82,10 @@ fn the_accepted_seeds_parse_and_round_trip() {
     // key is added).
     let text = std::fs::read_to_string(corpus().join("seed_default")).unwrap();
     assert_eq!(text, default.to_toml().unwrap());
+    let joint = parse("seed_joint").unwrap();
+    assert_eq!(joint.identifier_kind(), Ok(IdentifierKind::Joint));
+    assert_eq!(joint.weave_mm_s(), Ok(6.0));
+    assert_eq!(joint.apply_unconverged(), Ok(false));
     let rls = parse("seed_cli_rls").unwrap();
     assert_eq!(rls.identifier_kind(), Ok(IdentifierKind::Rls));
     assert_eq!(

@@ -570,8 +570,26 @@ pub const KEYS: &[Key] = &[
     key(
         "identify.identifier",
         "",
-        Range::OneOf(&["mrac", "rls"]),
-        "`\"mrac\"`: the paper's parallel identifier; `\"rls\"`: recursive least squares.",
+        Range::OneOf(&["joint", "mrac", "rls"]),
+        "`\"joint\"`: `C_R` and the effective gauge together from every heading and motion (needs no gauge); `\"mrac\"`: the paper's parallel identifier; `\"rls\"`: recursive least squares on the paper's model (both on the straight run, with the gauge known).",
+    ),
+    key(
+        "identify.weave_mm_s",
+        "mm/s",
+        closed(0.0, 1000.0),
+        "Weave: the tracks commanded `∓ weave_mm_s·sin(2πt/weave_period_s)` apart, so the heading swings and the gauge is excited. Default 8 for `joint`, 0 for `mrac` and `rls` (which need a straight run).",
+    ),
+    key(
+        "identify.weave_period_s",
+        "s",
+        closed(0.1, A_DAY_S),
+        "Period of the weave.",
+    ),
+    key(
+        "identify.apply_unconverged",
+        "",
+        Range::Bool,
+        "Apply an estimate that never converged at the end of identification. Default `false` for `joint` (refused, with the reason), `true` for `mrac` and `rls` (the paper's procedure).",
     ),
     key(
         "identify.mrac_k",
