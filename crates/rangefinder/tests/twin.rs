@@ -81,17 +81,21 @@ fn at_ms(ms: u64) -> Instant {
     Instant::from_millis(ms)
 }
 
+/// Two sensors that answer `front` and `rear` (mm).
+fn answering(front: f32, rear: f32) -> (Cell<Fake>, Cell<Fake>) {
+    let fake = |range| {
+        Cell::new(Fake {
+            range: Some(range),
+            ..Fake::default()
+        })
+    };
+    (fake(front), fake(rear))
+}
+
 #[test]
 fn the_pair_alternates_and_stamps_each_range_at_its_start() {
     let now = Cell::new(at_ms(0));
-    let front = Cell::new(Fake {
-        range: Some(700.0),
-        ..Fake::default()
-    });
-    let rear = Cell::new(Fake {
-        range: Some(710.0),
-        ..Fake::default()
-    });
+    let (front, rear) = answering(700.0, 710.0);
     let mut pair = TwinRangefinder::new(
         Sensor(&front),
         Sensor(&rear),
@@ -157,14 +161,7 @@ fn silence_is_no_echo_and_a_failing_sensor_gives_way_to_the_other() {
 #[test]
 fn pings_beyond_the_queue_are_an_overrun() {
     let now = Cell::new(at_ms(0));
-    let front = Cell::new(Fake {
-        range: Some(700.0),
-        ..Fake::default()
-    });
-    let rear = Cell::new(Fake {
-        range: Some(700.0),
-        ..Fake::default()
-    });
+    let (front, rear) = answering(700.0, 700.0);
     let mut pair = TwinRangefinder::new(
         Sensor(&front),
         Sensor(&rear),
@@ -194,14 +191,7 @@ fn a_wall_through_the_pair_gives_the_estimator_its_heading() {
     let heading = 2.0_f32.to_radians();
     let (r_front, r_rear) = Mounting::PAPER.beam_ranges_mm(heading, 700.0).unwrap();
     let now = Cell::new(at_ms(0));
-    let front = Cell::new(Fake {
-        range: Some(r_front),
-        ..Fake::default()
-    });
-    let rear = Cell::new(Fake {
-        range: Some(r_rear),
-        ..Fake::default()
-    });
+    let (front, rear) = answering(r_front, r_rear);
     let mut pair = TwinRangefinder::new(
         Sensor(&front),
         Sensor(&rear),

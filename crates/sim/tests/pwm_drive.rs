@@ -3,6 +3,9 @@
 //! under load, no windup after a stall, reversals, and the match with the
 //! functional drive loops.
 
+mod common;
+use common::{proportional_velocity, quiet};
+
 use crosstrack_core::dead_reckoning::Pose;
 use crosstrack_core::time::Instant;
 use crosstrack_core::tracks::Tracks;
@@ -10,16 +13,6 @@ use crosstrack_hal::track_drive::{Mode, TrackDrive};
 use crosstrack_pwm_drive::{DriveConfig, Fault, StallConfig};
 use crosstrack_sim::plant::{LoadConfig, PlantConfig};
 use crosstrack_sim::pwm::{ImuModel, PwmStack};
-
-fn quiet() -> PlantConfig {
-    PlantConfig {
-        load: LoadConfig {
-            random_std_n: 0.0,
-            ..LoadConfig::default()
-        },
-        ..PlantConfig::default()
-    }
-}
 
 /// The left track's true speed, mm/s at the nominal radius.
 fn speed(stack: &PwmStack) -> f32 {
@@ -31,14 +24,7 @@ fn speed(stack: &PwmStack) -> f32 {
 fn started(config: &PlantConfig) -> PwmStack {
     let stack = PwmStack::new(config, 1).unwrap();
     stack.advance_to(Instant::from_millis(1)).unwrap();
-    let Tracks {
-        left: mut l,
-        right: mut r,
-    } = stack.drives();
-    for d in [&mut l, &mut r] {
-        d.initialise().unwrap();
-        d.set_mode(Mode::ProportionalVelocity).unwrap();
-    }
+    proportional_velocity(stack.drives());
     stack
 }
 
@@ -156,10 +142,7 @@ fn no_windup_after_a_long_stall() {
     })
     .unwrap();
     stack.advance_to(Instant::from_millis(1)).unwrap();
-    for mut d in [stack.drives().left, stack.drives().right] {
-        d.initialise().unwrap();
-        d.set_mode(Mode::ProportionalVelocity).unwrap();
-    }
+    proportional_velocity(stack.drives());
     command(&stack, 60.0);
     hold(&stack, 3000);
     {

@@ -1,23 +1,16 @@
 //! The register-level stack reproduces the functional drive loops.
 
+mod common;
+use common::quiet;
+
 use std::cell::RefCell;
 
 use crosstrack_core::time::Instant;
 use crosstrack_core::tracks::Tracks;
 use crosstrack_hal::track_drive::{Mode, TrackDrive};
 use crosstrack_sim::devices::{Side, SimDrive};
-use crosstrack_sim::plant::{LoadConfig, Plant, PlantConfig};
+use crosstrack_sim::plant::Plant;
 use crosstrack_sim::register::{HctlLoop, RegisterStack};
-
-fn quiet() -> PlantConfig {
-    PlantConfig {
-        load: LoadConfig {
-            random_std_n: 0.0,
-            ..LoadConfig::default()
-        },
-        ..PlantConfig::default()
-    }
-}
 
 /// Sprocket speeds (rad/s) every 10 ms of a 100 mm/s command on both tracks
 /// for 3 s, then 110 mm/s for 3 s, through the hal drives of each stack. (A
