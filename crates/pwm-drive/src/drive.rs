@@ -189,6 +189,13 @@ impl<B: Bridge, C: QuadratureCounter> PwmDrive<B, C> {
         self.velocity.duty()
     }
 
+    /// The loop's reference at the last sample, mm/s (after the command
+    /// scale and the mode's shaping).
+    #[must_use]
+    pub const fn reference_mm_s(&self) -> f32 {
+        self.reference_mm_s
+    }
+
     /// The bridge, for what the drive does not cover. Writing its outputs
     /// behind the drive's back is overwritten by the next sample.
     pub fn bridge_mut(&mut self) -> &mut B {

@@ -220,3 +220,41 @@ fn a_reversal_goes_through_zero_duty_and_settles_on_the_other_side() {
     let trough = speeds.iter().copied().fold(f32::MAX, f32::min);
     assert!(trough > 1.02 * target, "undershoot {trough} for {target}");
 }
+
+#[test]
+fn integral_velocity_ramps_at_the_acceleration_and_position_holds_its_entry() {
+    let stack = started(&quiet());
+    for mut d in [stack.drives().left, stack.drives().right] {
+        d.set_mode(Mode::IntegralVelocity).unwrap();
+        d.set_velocity(80.0).unwrap();
+    }
+    let target = 80.0 * scale(&stack);
+    let mut references = Vec::new();
+    let v = (0..2000)
+        .map(|_| {
+            let s = record(&stack, 1)[0];
+            references.push(stack.drive_cells().left.borrow().reference_mm_s());
+            s
+        })
+        .collect::<Vec<_>>();
+    // 500 mm/s² is 0.5 mm/s per 1 ms sample, until the target.
+    let ramp = (target / 0.5).ceil() as usize;
+    for k in 1..ramp - 1 {
+        let step = references[k] - references[k - 1];
+        assert!((step - 0.5).abs() < 1e-3, "sample {k}: {step}");
+    }
+    assert!((references[ramp + 5] - target).abs() < 1e-3);
+    assert!((v[1999] - target).abs() < 0.2, "{}", v[1999]);
+
+    // Position: the count at the entry is held; the track, moving at
+    // 88.8 mm/s, brakes, comes back and stays (position gain 5/s).
+    // (The drive's own count: its last sample's, 1 ms before the plant's.)
+    let mut left = stack.drives().left;
+    let hold = left.position().unwrap();
+    left.set_mode(Mode::Position).unwrap();
+    stack.drives().right.set_mode(Mode::Position).unwrap();
+    let v = record(&stack, 6000);
+    let off = left.position().unwrap() - hold;
+    assert!(v[5999].abs() < 0.2, "still moving at {}", v[5999]);
+    assert!(off.abs() <= 3, "{off} counts from the held position");
+}
