@@ -487,7 +487,8 @@ type Phase = (RunMetrics, FaultMetrics, Vec<TraceRow>);
 /// an emulator (`crosstrack emulate`) serving the same scenario's `[plant]`
 /// and `[sonar]`. The phases and runs are those of [`run`], one after the
 /// other, each on a world restarted with the seed [`run`] gives it; the
-/// `[stack] level` key does not apply (the far side is register level).
+/// `[stack] level` key does not apply (the far side is register level), and
+/// `[stack] heading` must be `"sonar"`.
 /// With the same scenario the metrics equal those of [`run`] at register
 /// level.
 ///
@@ -500,6 +501,12 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
 ) -> Result<Outcome, RunError> {
     use crate::bridged::{BridgedStack, prepare};
     scenario.validate()?;
+    if scenario.heading_source()? != crosstrack_executive::HeadingSource::Sonar {
+        return Err(RunError::Scenario(ScenarioError::Invalid {
+            key: "stack.heading",
+            reason: "the emulator behind the bridge has no IMU: use `sonar`".to_string(),
+        }));
+    }
     let config = scenario.plant_config()?;
     let link = crosstrack_faults::LinkFaults {
         bit_error_rate: scenario.faults_config()?.link_bit_error_rate,
