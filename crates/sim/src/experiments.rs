@@ -18,6 +18,7 @@ use crosstrack_core::cross_coupling::Compensation;
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::Control;
 
+use crate::knowledge::Knowledge;
 use crate::runner::{self, Outcome, RunError, Stack as _};
 use crate::scenario::{Scenario, ScenarioError};
 
@@ -126,7 +127,8 @@ pub struct EfficiencyRow {
 
 /// The spread of the identified `C_R` over `seeds` seeds after each of
 /// `durations` seconds, for both identifiers, against the Cramér–Rao bound.
-/// The controller is given the effective gauge `χ·b`, so that the spread and
+/// The controller is given the effective gauge (`χ·b` on the encoders' scale,
+/// [`crate::plant::PlantConfig::encoder_gauge_mm`]), so that the spread and
 /// the mean measure the identifiers, not the skid-steering model error (see
 /// [`bias`]). Runs in parallel.
 ///
@@ -137,11 +139,25 @@ pub fn efficiency(
     seeds: u64,
     durations: &[f32],
 ) -> Result<Vec<EfficiencyRow>, RunError> {
+    efficiency_with_progress(base, seeds, durations, &|| {})
+}
+
+/// [`efficiency`], calling `done` after each seed's identification run
+/// (`2 × durations.len() × seeds` calls, from the worker threads).
+///
+/// # Errors
+/// [`RunError`].
+pub fn efficiency_with_progress(
+    base: &Scenario,
+    seeds: u64,
+    durations: &[f32],
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<EfficiencyRow>, RunError> {
     let mut rows = Vec::new();
     let plant = base.plant_config()?;
     let c_r_true = f64::from(plant.c_r_true());
     let mut base = base.clone();
-    base.controller.gauge_mm = Some(plant.gauge_mm * plant.terrain.icr_expansion);
+    base.controller.gauge_mm = Some(plant.encoder_gauge_mm());
     let base = &base;
     for identifier in ["mrac", "rls"] {
         for &duration in durations {
@@ -154,9 +170,11 @@ pub fn efficiency(
                 .map(|seed| {
                     let mut s = s.clone();
                     s.seed = seed;
-                    runner::identify_only(&s).map(|(_, c)| {
+                    let r = runner::identify_only(&s).map(|(_, c)| {
                         c.map(|c| (f64::from(c.c_r()), c.c_r_std.map_or(f64::NAN, f64::from)))
-                    })
+                    });
+                    done();
+                    r
                 })
                 .collect::<Result<Vec<_>, _>>()?
                 .into_iter()
@@ -205,13 +223,28 @@ pub struct BiasRow {
 }
 
 /// The mean identified `C_R` (RLS, `duration_s`) for the paper's model input
-/// and ours, with the nominal and the effective (`χ·b`) gauge.
+/// and ours, with the nominal and the effective gauge (`χ·b` on the
+/// encoders' scale, [`crate::plant::PlantConfig::encoder_gauge_mm`]).
 ///
 /// # Errors
 /// [`RunError`].
 pub fn bias(base: &Scenario, seeds: u64, duration_s: f32) -> Result<Vec<BiasRow>, RunError> {
+    bias_with_progress(base, seeds, duration_s, &|| {})
+}
+
+/// [`bias`], calling `done` after each seed's identification run
+/// (`4 × seeds` calls, from the worker threads).
+///
+/// # Errors
+/// [`RunError`].
+pub fn bias_with_progress(
+    base: &Scenario,
+    seeds: u64,
+    duration_s: f32,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<BiasRow>, RunError> {
     let plant = base.plant_config()?;
-    let (nominal, effective) = (plant.gauge_mm, plant.gauge_mm * plant.terrain.icr_expansion);
+    let (nominal, effective) = (plant.gauge_mm, plant.encoder_gauge_mm());
     let mut rows = Vec::new();
     for model_input in ["reference", "measured"] {
         for gauge_mm in [nominal, effective] {
@@ -225,7 +258,9 @@ pub fn bias(base: &Scenario, seeds: u64, duration_s: f32) -> Result<Vec<BiasRow>
                 .map(|seed| {
                     let mut s = s.clone();
                     s.seed = seed;
-                    runner::identify_only(&s).map(|(_, c)| c.map(|c| f64::from(c.c_r())))
+                    let r = runner::identify_only(&s).map(|(_, c)| c.map(|c| f64::from(c.c_r())));
+                    done();
+                    r
                 })
                 .collect::<Result<Vec<_>, _>>()?
                 .into_iter()
@@ -308,9 +343,10 @@ pub fn umbmark(
         s.plant.r_r_mm = (2.0 * r * ratio / (1.0 + ratio)) as f32;
     }
     // The gauge error (type B) is assumed calibrated: the controller knows
-    // the effective gauge χ·b, for odometry and for identification alike.
+    // the effective gauge (χ·b on the encoders' scale), for odometry and
+    // for identification alike.
     let plant = s.plant_config()?;
-    s.controller.gauge_mm = Some(plant.gauge_mm * plant.terrain.icr_expansion);
+    s.controller.gauge_mm = Some(plant.encoder_gauge_mm());
     let c_r = match source {
         CrSource::Unity => 1.0,
         CrSource::True => f64::from(s.plant_config()?.c_r_true()),
@@ -318,7 +354,8 @@ pub fn umbmark(
             .1
             .map_or(1.0, |c| f64::from(c.c_r())),
     };
-    let one = |clockwise: bool, run: u32| square_run(&s, c_r, clockwise, run, side_mm);
+    let know = runner::knowledge(&s)?;
+    let one = |clockwise: bool, run: u32| square_run(&s, &know, c_r, clockwise, run, side_mm);
     let cw = (0..runs)
         .into_par_iter()
         .map(|r| one(true, r))
@@ -346,6 +383,7 @@ pub fn umbmark(
 /// One UMBmark square; returns the true return-position error (x, y), mm.
 fn square_run(
     s: &Scenario,
+    know: &Knowledge,
     c_r: f64,
     clockwise: bool,
     run: u32,
@@ -362,12 +400,13 @@ fn square_run(
     #[allow(clippy::cast_possible_truncation)]
     let comp =
         Compensation::with_c_r(c_r as f32).map_err(|e| RunError::Executive(e.to_string()))?;
-    let effective_gauge = s.controller_gauge_mm()?;
-    let mut exec = runner::executive_with_gauge(
+    let effective_gauge = know.model.gauge_mm;
+    let mut exec = runner::executive_with(
         s,
         &stack,
-        Control::Hybrid(runner::supervisor(s, Some(comp))?),
+        Control::Hybrid(runner::supervisor(s, know, Some(comp))?),
         effective_gauge,
+        s.drive.accel_mm_s2,
         seed,
     )?;
     let mut clock = runner::Clock::start(s, seed, stack.truth()?.at)?;

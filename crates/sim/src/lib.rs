@@ -16,10 +16,14 @@
 
 #[cfg(feature = "std")]
 mod bridged;
+#[cfg(feature = "std")]
+pub mod budget;
 pub mod devices;
 pub mod emulation;
 #[cfg(feature = "std")]
 pub mod experiments;
+#[cfg(feature = "std")]
+pub mod knowledge;
 #[cfg(feature = "std")]
 pub mod memory;
 #[cfg(feature = "std")]

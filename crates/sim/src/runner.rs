@@ -33,7 +33,6 @@ use crosstrack_core::identifier::AnyIdentifier;
 use crosstrack_core::independent::IndependentP;
 use crosstrack_core::motion_error::{Path, decompose};
 use crosstrack_core::mrac::Mrac;
-use crosstrack_core::orientation_model::OrientationModel;
 use crosstrack_core::rls::Rls;
 use crosstrack_core::supervisor::{Event, Mode, Supervisor};
 use crosstrack_core::time::{Duration, Instant};
@@ -46,10 +45,11 @@ use crosstrack_hal::orientation::{HeadingSensor, NoHeading, OrientationSensor};
 use crosstrack_hal::track_drive::TrackDrive;
 
 use crate::devices::{Side, SimDrive, SimSonar};
+use crate::knowledge::{self, Knowledge};
 use crate::memory::Memory;
 use crate::metrics::{
-    FaultMetrics, IdentificationMetrics, InjectedFaults, Metrics, Phase as TracePhase, RunMetrics,
-    Summary, TraceRow,
+    ControllerModel, FaultMetrics, IdentificationMetrics, InjectedFaults, Metrics,
+    Phase as TracePhase, RunMetrics, Summary, TraceRow,
 };
 use crate::plant::{Plant, Truth};
 use crate::pwm::{ImuHandle, PwmHandle, PwmStack};
@@ -65,6 +65,8 @@ pub enum RunError {
     Executive(String),
     /// The serial bridge failed, or its peer is not an emulator.
     Link(String),
+    /// The drive-loop fit of the excitation run was refused (what and why).
+    DriveFit(String),
 }
 
 impl std::fmt::Display for RunError {
@@ -73,6 +75,7 @@ impl std::fmt::Display for RunError {
             Self::Scenario(e) => e.fmt(f),
             Self::Executive(e) => write!(f, "simulation failed: {e}"),
             Self::Link(e) => write!(f, "bridge: {e}"),
+            Self::DriveFit(e) => write!(f, "drive-loop fit of the excitation run: {e}"),
         }
     }
 }
@@ -351,14 +354,21 @@ macro_rules! on_stack {
     }};
 }
 
-/// What the controller believes about the robot: the paper's measured drive
-/// gains and the nominal radius and gauge (not the plant's true radii).
-fn controller_model(s: &Scenario) -> OrientationModel {
-    OrientationModel {
-        k_l: s.plant.k_l,
-        k_r: s.plant.k_r,
-        nominal_radius_mm: s.plant.nominal_radius_mm,
-        gauge_mm: s.controller_gauge_mm().unwrap_or(s.plant.gauge_mm),
+/// What the controller believes about the robot ([`crate::knowledge`]):
+/// the plant's own drive gains if the scenario says so, else those fitted
+/// on an excitation run of the scenario's robot.
+///
+/// # Errors
+/// [`RunError`] for an invalid scenario, a failed simulation or a refused
+/// fit.
+pub fn knowledge(s: &Scenario) -> Result<Knowledge, RunError> {
+    if knowledge::needs_excitation(s)? {
+        let fit = on_stack!(s, knowledge::excitation_seed(s.seed), |st| {
+            knowledge::excite(s, st)
+        })?;
+        Knowledge::fitted(s, fit)
+    } else {
+        Ok(Knowledge::plant(s)?)
     }
 }
 
@@ -391,20 +401,30 @@ fn estimator(s: &Scenario) -> Result<TwinSonar, ScenarioError> {
 
 fn executive<'a, S: Stack>(
     s: &Scenario,
+    know: &Knowledge,
     stack: &'a S,
     control: Control<AnyIdentifier>,
     seed: u64,
 ) -> Result<StackExecutive<'a, S>, RunError> {
-    executive_with_gauge(s, stack, control, s.controller_gauge_mm()?, seed)
+    executive_with(
+        s,
+        stack,
+        control,
+        know.model.gauge_mm,
+        s.drive.accel_mm_s2,
+        seed,
+    )
 }
 
 /// An executive over `stack`'s devices, faulted as `[faults]` says (with
-/// `seed`), whose odometry uses `gauge_mm`.
-pub(crate) fn executive_with_gauge<'a, S: Stack>(
+/// `seed`), whose odometry uses `gauge_mm` and whose commands ramp at
+/// `accel_mm_s2`.
+pub(crate) fn executive_with<'a, S: Stack>(
     s: &Scenario,
     stack: &'a S,
     control: Control<AnyIdentifier>,
     gauge_mm: f32,
+    accel_mm_s2: f32,
     seed: u64,
 ) -> Result<StackExecutive<'a, S>, RunError> {
     let faults = s.faults_config()?;
@@ -412,7 +432,7 @@ pub(crate) fn executive_with_gauge<'a, S: Stack>(
         s.supervisor_config()?.control_period,
         gauge_mm,
         s.controller.command_limit_mm_s,
-        s.drive.accel_mm_s2,
+        accel_mm_s2,
     );
     let config = crosstrack_executive::ExecutiveConfig {
         identify_with: s.heading_source()?,
@@ -435,14 +455,16 @@ pub(crate) fn executive_with_gauge<'a, S: Stack>(
     )
 }
 
-/// The supervisor for `s`: identifying, or fixed on `fixed`.
+/// The supervisor for `s` believing `know`: identifying, or fixed on
+/// `fixed`.
 pub(crate) fn supervisor(
     s: &Scenario,
+    know: &Knowledge,
     fixed: Option<Compensation>,
 ) -> Result<Supervisor<AnyIdentifier>, ScenarioError> {
     let coupling = CrossCoupledPi::new(s.coupling_config()?, Compensation::UNITY)
         .map_err(|e| invalid_config("controller", &e))?;
-    let (config, model, id) = (s.supervisor_config()?, controller_model(s), identifier(s)?);
+    let (config, model, id) = (s.supervisor_config()?, know.model, identifier(s)?);
     match fixed {
         None => Supervisor::identifying(config, model, coupling, id),
         Some(c) => Supervisor::fixed(config, model, coupling, id, c),
@@ -450,38 +472,76 @@ pub(crate) fn supervisor(
     .map_err(|e| invalid_config("drive.c_r", &e))
 }
 
-/// Runs `scenario` (already validated by [`Scenario::from_toml`]).
+/// Runs `scenario` (already validated by [`Scenario::from_toml`]) and
+/// returns its metrics with the whole trace.
 ///
 /// # Errors
 /// [`RunError`] for an invalid scenario or a failed simulation.
 pub fn run(scenario: &Scenario) -> Result<Outcome, RunError> {
-    scenario.validate()?;
     let mut trace = Vec::new();
+    let metrics = run_into(scenario, &mut trace)?;
+    Ok(Outcome { metrics, trace })
+}
+
+/// Runs `scenario`, handing every trace row to `trace` in order as it is
+/// made (the identification phase period by period, the straight runs one
+/// after the other), so that a caller can stream the trace to disk instead
+/// of holding it. The runs are simulated in parallel a batch at a time
+/// ([`RUN_BATCH`] per thread), so at most that many runs' rows are held.
+///
+/// # Errors
+/// [`RunError`] for an invalid scenario or a failed simulation.
+pub fn run_into(
+    scenario: &Scenario,
+    trace: &mut impl Extend<TraceRow>,
+) -> Result<Metrics, RunError> {
+    scenario.validate()?;
+    let know = knowledge(scenario)?;
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         Some(on_stack!(scenario, scenario.seed, |st| {
-            identification_phase(scenario, st, &mut trace, &mut memory)
+            identification_phase(scenario, &know, st, trace, &mut memory)
         })?)
     } else {
         None
     };
     let c_r = c_r_used(scenario, &memory, Instant::ZERO)?;
-    let results: Vec<Phase> = (0..scenario.drive.runs)
-        .into_par_iter()
-        .map(|run| {
-            let mut rows = Vec::new();
-            let seed = run_seed(scenario.seed, run);
-            let (metrics, faults) = on_stack!(scenario, seed, |st| drive_phase(
-                scenario, st, run, &memory, &mut rows
-            ))?;
-            Ok((metrics, faults, rows))
-        })
-        .collect::<Result<_, RunError>>()?;
-    outcome(scenario, identified, c_r, results, trace)
+    let batch = u32::try_from(rayon::current_num_threads().saturating_mul(RUN_BATCH))
+        .unwrap_or(u32::MAX)
+        .max(1);
+    let mut results = Vec::new();
+    let mut first = 0;
+    while first < scenario.drive.runs {
+        let last = first.saturating_add(batch).min(scenario.drive.runs);
+        let phases: Vec<Phase> = (first..last)
+            .into_par_iter()
+            .map(|run| {
+                let mut rows = Vec::new();
+                let seed = run_seed(scenario.seed, run);
+                let (metrics, faults) = on_stack!(scenario, seed, |st| drive_phase(
+                    scenario, &know, st, run, &memory, &mut rows
+                ))?;
+                Ok((metrics, faults, rows))
+            })
+            .collect::<Result<_, RunError>>()?;
+        for (metrics, faults, rows) in phases {
+            trace.extend(rows);
+            results.push((metrics, faults));
+        }
+        first = last;
+    }
+    metrics(scenario, &know, identified, c_r, results)
 }
+
+/// Straight runs simulated at once per worker thread by [`run_into`]: the
+/// rows of `threads × RUN_BATCH` runs are held before they are handed on.
+pub const RUN_BATCH: usize = 2;
 
 /// One straight run's metrics, injected faults and trace.
 type Phase = (RunMetrics, FaultMetrics, Vec<TraceRow>);
+
+/// One straight run's metrics and injected faults.
+type RunResult = (RunMetrics, FaultMetrics);
 
 /// Runs `scenario` with the controller here and the robot behind `client`:
 /// an emulator (`crosstrack emulate`) serving the same scenario's `[plant]`
@@ -499,13 +559,47 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     scenario: &Scenario,
     client: crosstrack_dg96::bridge::host::BridgeClient<T>,
 ) -> Result<Outcome, RunError> {
-    use crate::bridged::{BridgedStack, prepare};
+    let mut trace = Vec::new();
+    let metrics = run_bridged_into(scenario, client, &mut trace)?;
+    Ok(Outcome { metrics, trace })
+}
+
+/// [`run_bridged`], handing every trace row to `trace` as it is made (see
+/// [`run_into`]).
+///
+/// # Errors
+/// As [`run_bridged`].
+pub fn run_bridged_into<T: std::io::Read + std::io::Write>(
+    scenario: &Scenario,
+    client: crosstrack_dg96::bridge::host::BridgeClient<T>,
+    trace: &mut impl Extend<TraceRow>,
+) -> Result<Metrics, RunError> {
+    use crate::bridged::{BridgedStack, prepare, same_robot};
     scenario.validate()?;
-    if scenario.heading_source()? != crosstrack_executive::HeadingSource::Sonar {
-        return Err(RunError::Scenario(ScenarioError::Invalid {
-            key: "stack.heading",
-            reason: "the emulator behind the bridge has no IMU: use `sonar`".to_string(),
-        }));
+    let faults = scenario.faults_config()?;
+    for (set, key, why) in [
+        (
+            faults.bus.error_rate > 0.0,
+            "faults.bus_error_rate",
+            "the DG96 bus is in the emulator, beyond the link; run in process with [stack] level = \"register\" to fault it",
+        ),
+        (
+            faults.power_cut_at.is_some(),
+            "faults.power_cut_at_s",
+            "the bridge protocol has no brown-out; run in process to cut the power",
+        ),
+        (
+            scenario.heading_source()? != crosstrack_executive::HeadingSource::Sonar,
+            "stack.heading",
+            "the emulator has no IMU; run in process with [stack] level = \"pwm\" to identify from it",
+        ),
+    ] {
+        if set {
+            return Err(RunError::Scenario(ScenarioError::Invalid {
+                key,
+                reason: format!("cannot apply over a link ({why})"),
+            }));
+        }
     }
     let config = scenario.plant_config()?;
     let link = crosstrack_faults::LinkFaults {
@@ -518,15 +612,23 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
         settings,
     );
     prepare(&mut client, config.sonar.mounting.baseline_mm)?;
+    same_robot(scenario, &mut client)?;
     let client = RefCell::new(client);
-    let mut trace = Vec::new();
+    let know = if knowledge::needs_excitation(scenario)? {
+        let seed = knowledge::excitation_seed(scenario.seed);
+        let stack = BridgedStack::new(&client, &config, seed)?;
+        Knowledge::fitted(scenario, knowledge::excite(scenario, &stack)?)?
+    } else {
+        Knowledge::plant(scenario)?
+    };
     let mut memory = Memory::new();
     let identified = if identifies(scenario)? {
         let stack = BridgedStack::new(&client, &config, scenario.seed)?;
         Some(identification_phase(
             scenario,
+            &know,
             &stack,
-            &mut trace,
+            trace,
             &mut memory,
         )?)
     } else {
@@ -536,14 +638,12 @@ pub fn run_bridged<T: std::io::Read + std::io::Write>(
     let mut results = Vec::new();
     for run in 0..scenario.drive.runs {
         let stack = BridgedStack::new(&client, &config, run_seed(scenario.seed, run))?;
-        let mut rows = Vec::new();
-        let (metrics, faults) = drive_phase(scenario, &stack, run, &memory, &mut rows)?;
-        results.push((metrics, faults, rows));
+        results.push(drive_phase(scenario, &know, &stack, run, &memory, trace)?);
     }
-    let mut outcome = outcome(scenario, identified, c_r, results, trace)?;
-    outcome.metrics.faults.injected.link_bits_flipped =
+    let mut metrics = metrics(scenario, &know, identified, c_r, results)?;
+    metrics.faults.injected.link_bits_flipped =
         client.into_inner().into_inner().counts().bits_flipped;
-    Ok(outcome)
+    Ok(metrics)
 }
 
 /// The identification phase's metrics and the calibration the supervisor
@@ -572,14 +672,14 @@ fn c_r_used(scenario: &Scenario, memory: &Memory, now: Instant) -> Result<f64, S
     })
 }
 
-/// `metrics.json` and the whole trace, from the phases' results.
-fn outcome(
+/// `metrics.json`, from the phases' results.
+fn metrics(
     scenario: &Scenario,
+    know: &Knowledge,
     identified: Option<(Identified, FaultMetrics)>,
     c_r_used: f64,
-    results: Vec<Phase>,
-    mut trace: Vec<TraceRow>,
-) -> Result<Outcome, RunError> {
+    results: Vec<RunResult>,
+) -> Result<Metrics, RunError> {
     let mut fault_metrics = FaultMetrics::default();
     let (identification, calibration) = match identified {
         Some(((m, c), faults)) => {
@@ -589,34 +689,37 @@ fn outcome(
         None => (None, None),
     };
     let mut runs = Vec::with_capacity(results.len());
-    for (metrics, faults, rows) in results {
+    for (metrics, faults) in results {
         runs.push(metrics);
         fault_metrics.add(&faults);
-        trace.extend(rows);
     }
     let summary = Summary::of(&runs);
-    Ok(Outcome {
-        metrics: Metrics {
-            c_r_true: f64::from(scenario.plant_config()?.c_r_true()),
-            c_r_identified: calibration.map(|c| f64::from(c.c_r())),
-            c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
-            c_r_used,
-            identification,
-            runs,
-            summary,
-            faults: fault_metrics,
-        },
-        trace,
+    let plant = scenario.plant_config()?;
+    Ok(Metrics {
+        c_r_true: f64::from(plant.c_r_at(scenario.drive.speed_mm_s)),
+        c_r_true_identify: f64::from(plant.c_r_at(scenario.identify.base_mm_s)),
+        gauge_true_mm: f64::from(plant.gauge_true_mm()),
+        controller_model: ControllerModel::of(know),
+        c_r_identified: calibration.map(|c| f64::from(c.c_r())),
+        c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
+        c_r_used,
+        identification,
+        runs,
+        summary,
+        faults: fault_metrics,
     })
 }
 
-/// The identification phase on the scenario's stack.
+/// The identification phase on the scenario's stack (after the excitation
+/// run if the drive gains are fitted).
 fn identify_phase_on_stack(
     scenario: &Scenario,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
 ) -> Result<Identified, RunError> {
+    let know = knowledge(scenario)?;
     on_stack!(scenario, scenario.seed, |st| identification_phase(
         scenario,
+        &know,
         st,
         trace,
         &mut Memory::new()
@@ -624,14 +727,15 @@ fn identify_phase_on_stack(
     .map(|(identified, _)| identified)
 }
 
-/// The identification phase alone (no straight runs): its metrics and the
+/// The identification phase alone (no straight runs, after the
+/// excitation run if the drive gains are fitted): its metrics and the
 /// calibration the supervisor fixed at its end.
 ///
 /// # Errors
 /// [`RunError`].
 pub fn identify_only(scenario: &Scenario) -> Result<Identified, RunError> {
     scenario.validate()?;
-    identify_phase_on_stack(scenario, &mut Vec::new())
+    identify_phase_on_stack(scenario, &mut crate::metrics::Discard)
 }
 
 /// The seed of straight run `run` (the identification phase uses `seed`).
@@ -683,12 +787,14 @@ impl Clock {
 
 pub(crate) fn identification_phase<S: Stack>(
     s: &Scenario,
+    know: &Knowledge,
     stack: &S,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
     memory: &mut Memory,
 ) -> Result<(Identified, FaultMetrics), RunError> {
     let seed = s.seed;
-    let mut exec = executive(s, stack, Control::Hybrid(supervisor(s, None)?), seed)?;
+    let control = Control::Hybrid(supervisor(s, know, None)?);
+    let mut exec = executive(s, know, stack, control, seed)?;
     let mut clock = Clock::start(s, seed, stack.truth()?.at)?;
     let start = clock.secs();
     let id = &s.identify;
@@ -722,8 +828,8 @@ pub(crate) fn identification_phase<S: Stack>(
             n_err = n_err.saturating_add(1); // a tick count: cannot reach u32::MAX
         }
         let along = truth.pose.x_mm;
-        trace.push(row(
-            s,
+        trace.extend(Some(row(
+            know,
             clock.secs(),
             TracePhase::Identify,
             0,
@@ -732,7 +838,7 @@ pub(crate) fn identification_phase<S: Stack>(
             &exec,
             &path,
             along,
-        ));
+        )));
         clock.advance(stack)?;
     }
     let Control::Hybrid(sup) = exec.control_mut() else {
@@ -741,22 +847,21 @@ pub(crate) fn identification_phase<S: Stack>(
         ));
     };
     let updates = crosstrack_core::identifier::Identifier::estimate(sup.identifier()).updates;
-    let calibration = match sup.fix() {
+    // The paper's procedure applies the identifier's final estimate, converged
+    // or not; the scenario's own choice is [identify] accept_unconverged.
+    let calibration = match sup.fix_unconverged() {
         Event::Fixed { calibration, .. } => calibration,
         _ => None,
     };
-    if let Some(c) = calibration.filter(|c| {
+    let usable = calibration.filter(|c| {
         crosstrack_executive::calibration::worth_storing(
             c,
             crosstrack_executive::calibration::STORE_MAX_C_R_STD,
         )
-    }) {
+    });
+    if let Some(c) = usable {
         // The robot's memory: stored once, read back by every run.
-        let record = crosstrack_executive::calibration::record(
-            &c,
-            &controller_model(s),
-            (s.plant.tau_l_s, s.plant.tau_r_s),
-        );
+        let record = crosstrack_executive::calibration::record(&c, &know.model, know.tau_s);
         memory
             .store(
                 &mut crosstrack_executive::calibration::StoreOnce::new(),
@@ -780,6 +885,7 @@ pub(crate) fn identification_phase<S: Stack>(
                 } else {
                     0.0
                 },
+                usable: usable.is_some(),
             },
             calibration,
         ),
@@ -788,7 +894,11 @@ pub(crate) fn identification_phase<S: Stack>(
 }
 
 /// The controller of a straight run with `C_R = c_r`.
-fn drive_control(s: &Scenario, c_r: f64) -> Result<Control<AnyIdentifier>, ScenarioError> {
+fn drive_control(
+    s: &Scenario,
+    know: &Knowledge,
+    c_r: f64,
+) -> Result<Control<AnyIdentifier>, ScenarioError> {
     Ok(match s.drive_mode()? {
         DriveMode::Independent => Control::Independent(
             IndependentP::new(s.independent_config()?)
@@ -798,7 +908,7 @@ fn drive_control(s: &Scenario, c_r: f64) -> Result<Control<AnyIdentifier>, Scena
             #[allow(clippy::cast_possible_truncation)]
             let comp =
                 Compensation::with_c_r(c_r as f32).map_err(|e| invalid_config("drive.c_r", &e))?;
-            Control::Hybrid(supervisor(s, Some(comp))?)
+            Control::Hybrid(supervisor(s, know, Some(comp))?)
         }
     })
 }
@@ -808,14 +918,15 @@ const REBOOT: Duration = Duration::from_millis(500);
 
 pub(crate) fn drive_phase<S: Stack>(
     s: &Scenario,
+    know: &Knowledge,
     stack: &S,
     run: u32,
     memory: &Memory,
-    trace: &mut Vec<TraceRow>,
+    trace: &mut impl Extend<TraceRow>,
 ) -> Result<(RunMetrics, FaultMetrics), RunError> {
     let seed = run_seed(s.seed, run);
     let c_r = c_r_used(s, memory, stack.truth()?.at)?;
-    let mut exec = executive(s, stack, drive_control(s, c_r)?, seed)?;
+    let mut exec = executive(s, know, stack, drive_control(s, know, c_r)?, seed)?;
     let mut clock = Clock::start(s, seed, stack.truth()?.at)?;
     // A brown-out in the first run, if the scenario has one.
     let mut power_cut = if run == 0 {
@@ -846,7 +957,8 @@ pub(crate) fn drive_phase<S: Stack>(
             let back = clock.now.saturating_add(REBOOT);
             stack.advance_to(back)?;
             let c_r = c_r_used(s, memory, back)?;
-            exec = executive(s, stack, drive_control(s, c_r)?, seed.wrapping_add(7))?;
+            let control = drive_control(s, know, c_r)?;
+            exec = executive(s, know, stack, control, seed.wrapping_add(7))?;
             clock = Clock::start(s, seed.wrapping_add(7), stack.truth()?.at)?;
             continue;
         }
@@ -866,8 +978,8 @@ pub(crate) fn drive_phase<S: Stack>(
             diff_sum += f64::from(report.measured_mm_s.difference());
             diff_n = diff_n.saturating_add(1); // a tick count: cannot reach u32::MAX
         }
-        trace.push(row(
-            s,
+        trace.extend(Some(row(
+            know,
             clock.secs(),
             TracePhase::Drive,
             run,
@@ -876,7 +988,7 @@ pub(crate) fn drive_phase<S: Stack>(
             &exec,
             &path,
             progress,
-        ));
+        )));
         let stopped =
             !go && report.measured_mm_s.max_abs() < 0.5 && report.command_mm_s.max_abs() < 0.5;
         clock.advance(stack)?;
@@ -907,7 +1019,7 @@ pub(crate) fn drive_phase<S: Stack>(
 
 #[allow(clippy::too_many_arguments)]
 fn row<L: TrackDrive, R: TrackDrive, O: OrientationSensor, H: HeadingSensor>(
-    s: &Scenario,
+    know: &Knowledge,
     t_s: f64,
     phase: TracePhase,
     run: u32,
@@ -937,7 +1049,7 @@ fn row<L: TrackDrive, R: TrackDrive, O: OrientationSensor, H: HeadingSensor>(
         && sup.mode() != Mode::Fixed
     {
         let est = crosstrack_core::identifier::Identifier::estimate(sup.identifier());
-        let model = controller_model(s);
+        let model = know.model;
         if let Ok(c) = model.calibrate(est.b_p, est.b_p_std, Compensation::UNITY) {
             c_r_estimate = c.c_r();
             c_r_std = c.c_r_std.unwrap_or(f32::NAN);
