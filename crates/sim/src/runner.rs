@@ -554,7 +554,8 @@ type RunResult = (RunMetrics, FaultMetrics);
 /// an emulator (`crosstrack emulate`) serving the same scenario's `[plant]`
 /// and `[sonar]`. The phases and runs are those of [`run`], one after the
 /// other, each on a world restarted with the seed [`run`] gives it; the
-/// `[stack] level` key does not apply (the far side is register level).
+/// `[stack] level` key does not apply (the far side is register level), and
+/// `[stack] heading` must be `"sonar"`.
 /// With the same scenario the metrics equal those of [`run`] at register
 /// level.
 ///
@@ -593,6 +594,11 @@ pub fn run_bridged_into<T: std::io::Read + std::io::Write>(
             faults.power_cut_at.is_some(),
             "faults.power_cut_at_s",
             "the bridge protocol has no brown-out; run in process to cut the power",
+        ),
+        (
+            scenario.heading_source()? != crosstrack_executive::HeadingSource::Sonar,
+            "stack.heading",
+            "the emulator has no IMU; run in process with [stack] level = \"pwm\" to identify from it",
         ),
     ] {
         if set {
