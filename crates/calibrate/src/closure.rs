@@ -371,8 +371,10 @@ fn leg_ends(steps: &[crate::clean::Step], stretch_mm: f64) -> Vec<usize> {
     ends
 }
 
-/// Fits `runs` (step 1-4 of the module docs); `held` holds one parameter as
-/// [`heading_closures`] describes.
+/// Fits `runs` (step 1-4 of the module docs). `held`: `Some((fit,
+/// hold_gauge))` holds the gauge (`true`) or `C_R` (`false`) at `fit`'s
+/// value; `fixed_std`: `Some((heading rad, position mm))` uses these closure
+/// standard deviations instead of estimating them.
 ///
 /// # Errors
 /// [`Error::TooShort`] without any run that has two headings;
