@@ -8,8 +8,9 @@
 //! writes: set the target, feed the new pings to the estimator with the
 //! odometry motion, take the current heading, shape the reference and step
 //! the supervisor. 30 s of identification with the paper's command, then
-//! [`Supervisor::fix`] and 5 s at 100 mm/s. The inputs come from
-//! [`Synthetic`], a few lines of first-order tracks, a heading that drifts
+//! [`Supervisor::fix_unconverged`] (30 s do not converge; `firmware` ends
+//! its identification the same way) and 5 s at 100 mm/s. The inputs come
+//! from [`Synthetic`], a few lines of first-order tracks, a heading that drifts
 //! with a 0.3 % radius mismatch and noisy sonar ranges: enough for the
 //! controller to take its normal paths, and nothing to do with the plant.
 //!
@@ -252,7 +253,7 @@ fn main() -> ! {
     for n in 0..IDENTIFY_TICKS + DRIVE_TICKS {
         let now = Instant::from_micros(u64::from(n) * config::CONTROL_PERIOD.as_micros());
         if n == IDENTIFY_TICKS {
-            c.supervisor.fix();
+            c.supervisor.fix_unconverged();
         }
         let target = if n < IDENTIFY_TICKS {
             Tracks::both(inputs.identification_speed())
