@@ -385,7 +385,7 @@ impl CrossCoupledPi {
         bounded_input(measured.right, limit, "measured")?;
 
         let reference = limit_ratio(reference, self.config.command_limit_mm_s);
-        let s = libm::sqrtf(
+        let s = crosstrack_fpu::sqrtf(
             0.5 * (reference.left * reference.left + reference.right * reference.right),
         );
         if s >= self.config.min_coupling_speed_mm_s {

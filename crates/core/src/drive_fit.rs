@@ -306,8 +306,8 @@ pub fn fit(samples: &[DriveSample], period: Duration) -> Result<DriveLoopFit, Fi
         return Err(FitError::NotExciting);
     }
     // RMS of each column; dividing the columns by them gives unit RMS.
-    let d_w = libm::sqrtf(sww / rows_f);
-    let d_u = libm::sqrtf(suu / rows_f);
+    let d_w = crosstrack_fpu::sqrtf(sww / rows_f);
+    let d_u = crosstrack_fpu::sqrtf(suu / rows_f);
     let n = Matrix2::new(
         sww / (d_w * d_w),
         swu / (d_w * d_u),
@@ -337,7 +337,7 @@ pub fn fit(samples: &[DriveSample], period: Duration) -> Result<DriveLoopFit, Fi
     let rss = rss.value().max(0.0);
     #[allow(clippy::cast_precision_loss)]
     let dof = rows.saturating_sub(2) as f32; // `rows >= MIN_SAMPLES - 1 > 2`
-    let sigma = libm::sqrtf(rss / dof);
+    let sigma = crosstrack_fpu::sqrtf(rss / dof);
 
     let ratio = w_max / u_max; // rad/s per mm/s
     let one_minus_a = 1.0 - a;
@@ -363,7 +363,7 @@ pub fn fit(samples: &[DriveSample], period: Duration) -> Result<DriveLoopFit, Fi
         time_constant_s: tau,
         a,
         beta,
-        residual_rms_rad_s: w_max * libm::sqrtf(rss / rows_f),
+        residual_rms_rad_s: w_max * crosstrack_fpu::sqrtf(rss / rows_f),
         gain_std,
         time_constant_std,
         excitation,
@@ -402,7 +402,7 @@ impl Cholesky2 {
     /// `None` when `N` is not positive definite to f32 precision.
     fn new(n: &Matrix2<f32>) -> Option<Self> {
         // `x > 0` is false for NaN too: a NaN pivot is not positive.
-        let root = |x: f32| (x > 0.0).then(|| libm::sqrtf(x));
+        let root = |x: f32| (x > 0.0).then(|| crosstrack_fpu::sqrtf(x));
         let l11 = root(n.m11)?;
         let l21 = n.m21 / l11;
         let l22 = root(n.m22 - l21 * l21)?;

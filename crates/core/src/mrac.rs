@@ -466,7 +466,7 @@ impl Average {
     pub fn std_error(&self) -> Option<f32> {
         #[allow(clippy::cast_precision_loss)]
         let n = self.batches as f32;
-        (self.batches >= 2).then(|| libm::sqrtf(self.batch_m2 / ((n - 1.0) * n)))
+        (self.batches >= 2).then(|| crosstrack_fpu::sqrtf(self.batch_m2 / ((n - 1.0) * n)))
     }
 }
 

@@ -84,7 +84,7 @@ impl Rng {
         // 1 - u is in (0, 1], so the logarithm is finite.
         let u1 = 1.0 - self.uniform();
         let u2 = self.uniform();
-        let r = libm::sqrtf(-2.0 * libm::logf(u1));
+        let r = crosstrack_fpu::sqrtf(-2.0 * libm::logf(u1));
         let (s, c) = libm::sincosf(core::f32::consts::TAU * u2);
         self.spare_normal = Some(r * s);
         r * c

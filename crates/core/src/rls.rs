@@ -255,7 +255,7 @@ impl Rls {
 fn symmetric_positive(p: Matrix2<f32>) -> Matrix2<f32> {
     let p11 = p.m11.max(f32::MIN_POSITIVE);
     let p22 = p.m22.max(f32::MIN_POSITIVE);
-    let lim = 0.999_999 * libm::sqrtf(p11 * p22);
+    let lim = 0.999_999 * crosstrack_fpu::sqrtf(p11 * p22);
     let p12 = crate::num::clamp(0.5 * (p.m12 + p.m21), -lim, lim);
     Matrix2::new(p11, p12, p12, p22)
 }
@@ -316,7 +316,7 @@ impl Identifier for Rls {
         Estimate {
             b_p,
             b_p_instant: b_p,
-            b_p_std: Some(libm::sqrtf(self.p.m22)),
+            b_p_std: Some(crosstrack_fpu::sqrtf(self.p.m22)),
             updates: self.updates,
             status: self.status,
             at_bound,

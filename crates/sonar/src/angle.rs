@@ -19,8 +19,9 @@
 //!   are exact to f32 rounding for `|δ| ≤ π` (the propagation rejects
 //!   `|δ| > 2.8` anyway: both ends of a propagation lie within ±1.4 rad).
 //!
-//! Everything is plain `f32` arithmetic and `libm::sqrtf` (correctly
-//! rounded), so the host and the target compute the same bits. The tests
+//! Everything is plain `f32` arithmetic and `crosstrack_fpu::sqrtf`
+//! (correctly rounded: the FPU's instruction on the target, `libm` on the
+//! host), so the host and the target compute the same bits. The tests
 //! below check each function against `libm`'s trigonometry over its range.
 
 /// An angle carried as its sine and cosine (dimensionless).
@@ -46,7 +47,7 @@ impl SinCos {
                 cos: 1.0 / libm::fabsf(t),
             };
         }
-        let r = libm::sqrtf(1.0 + t2);
+        let r = crosstrack_fpu::sqrtf(1.0 + t2);
         Self {
             sin: t / r,
             cos: 1.0 / r,

@@ -243,12 +243,12 @@ impl<const N: usize> HeadingAverage<N> {
                 newest.saturating_duration_since(s.at).as_micros(),
             ));
         }
-        let rms = max_std * libm::sqrtf(sum_sq / nf);
+        let rms = max_std * crosstrack_fpu::sqrtf(sum_sq / nf);
         let factor = match self.correlation {
             PairCorrelation::Independent => 1.0,
-            PairCorrelation::SharedPings => libm::sqrtf(2.0 - 1.0 / nf),
+            PairCorrelation::SharedPings => crosstrack_fpu::sqrtf(2.0 - 1.0 / nf),
         };
-        let std_rad = rms * factor / libm::sqrtf(nf);
+        let std_rad = rms * factor / crosstrack_fpu::sqrtf(nf);
         // `n > 0` (checked above), so the division always succeeds.
         let mean_age = sum_age
             .checked_div(u128::from(n))

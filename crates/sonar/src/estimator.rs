@@ -848,7 +848,7 @@ impl TwinSonar {
                 cfg.speed_std_mm_s,
                 cfg.yaw_rate_std_rad_s,
             );
-        let sigma = libm::sqrtf(var);
+        let sigma = crosstrack_fpu::sqrtf(var);
         let gate = if cfg.gate_sigmas * sigma > cfg.gate_mm {
             cfg.gate_sigmas * sigma
         } else {

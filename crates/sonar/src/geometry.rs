@@ -355,12 +355,13 @@ impl Mounting {
     ) -> (f32, f32) {
         let SinCos { sin: s, cos: c } = phi;
         let k = c * c / self.baseline_mm; // dφ/dΔ
-        let std_theta = k * libm::sqrtf(front_var_mm2 + rear_var_mm2);
+        let std_theta = k * crosstrack_fpu::sqrtf(front_var_mm2 + rear_var_mm2);
         let dh_dphi =
             self.longitudinal_offset_mm * c - (mean_range_mm + self.lateral_offset_mm) * s;
         let dh_df = 0.5 * c - dh_dphi * k;
         let dh_dr = 0.5 * c + dh_dphi * k;
-        let std_h = libm::sqrtf(dh_df * dh_df * front_var_mm2 + dh_dr * dh_dr * rear_var_mm2);
+        let std_h =
+            crosstrack_fpu::sqrtf(dh_df * dh_df * front_var_mm2 + dh_dr * dh_dr * rear_var_mm2);
         (std_theta, std_h)
     }
 
