@@ -220,7 +220,7 @@ impl CommandShaper {
         let max = self.limits.max_speed_mm_s;
         // `limit_ratio` can land an ulp beyond the limit; the clamp only
         // trims that rounding.
-        let limited = limit_ratio(target, max).map(|v| clamp(v, -max, max));
+        let limited = limit_ratio(target, max).0.map(|v| clamp(v, -max, max));
         self.target = Some(Target {
             mm_s: limited,
             at: now,

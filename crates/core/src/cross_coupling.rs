@@ -106,7 +106,7 @@
 //! `K_p·Δε`.
 
 use crate::error::{Error, Result};
-use crate::num::{bounded_input, clamp, non_negative_param, positive_param, step_secs};
+use crate::num::{clamp, non_negative_param, positive_param, step_secs};
 use crate::time::Duration;
 use crate::tracks::Tracks;
 
@@ -290,6 +290,23 @@ pub struct CrossCoupledPi {
     integral: f32,
     weights: Tracks<f32>,
     last_measured: Tracks<f32>,
+    /// The last step's reference as given (its bits) and after limiting:
+    /// the direction weights are a function of the reference, so a step
+    /// with the same reference (the usual case: the shaper holds its
+    /// target) takes the limited reference and the weights in force
+    /// instead of a square root and two divisions.
+    reference_bits: [u32; 2],
+    limited_reference: Tracks<f32>,
+    /// `(W_L·C_L, W_R·C_R)`, the factors of `ε` (the products `ε` starts
+    /// with, so the same bits).
+    coupled_weights: Tracks<f32>,
+    /// `true` when no correction within its limit can take a command
+    /// beyond the command limit for this reference and these weights (with
+    /// a margin for rounding): the commands then need no limiting.
+    commands_fit: bool,
+    /// The last step's `dt` and its length in seconds (already checked).
+    dt: Duration,
+    dt_s: f32,
 }
 
 impl CrossCoupledPi {
@@ -305,7 +322,35 @@ impl CrossCoupledPi {
             integral: 0.0,
             weights: Tracks::both(1.0),
             last_measured: Tracks::both(0.0),
-        })
+            reference_bits: REST_BITS,
+            limited_reference: Tracks::both(0.0),
+            coupled_weights: Tracks::both(0.0),
+            commands_fit: false,
+            dt: Duration::ZERO,
+            dt_s: 0.0,
+        }
+        .with_derived())
+    }
+
+    /// The controller with its cached products of the weights recomputed.
+    fn with_derived(mut self) -> Self {
+        self.derive();
+        self
+    }
+
+    /// Recomputes what follows from the weights, the compensation and the
+    /// limited reference.
+    fn derive(&mut self) {
+        let (w, c) = (self.weights, self.compensation);
+        self.coupled_weights = Tracks::new(w.left * c.c_l, w.right * c.c_r);
+        // |u_i| ≤ (|R_i| + |W_i|·x_max)·(1 + 2⁻²⁴)² for |x| ≤ x_max; the
+        // bound as computed here is low by at most (1 − 2⁻²⁴)², so a factor
+        // 1 − 2⁻²⁰ covers both.
+        let xmax = self.config.correction_limit_mm_s;
+        let r = self.limited_reference;
+        let reach = |r: f32, w: f32| libm::fabsf(r) + libm::fabsf(w) * xmax;
+        let limit = self.config.command_limit_mm_s * (1.0 - 1.0 / 1_048_576.0);
+        self.commands_fit = reach(r.left, w.left) <= limit && reach(r.right, w.right) <= limit;
     }
 
     /// The configuration.
@@ -331,6 +376,11 @@ impl CrossCoupledPi {
         self.integral = 0.0;
         self.weights = Tracks::both(1.0);
         self.last_measured = Tracks::both(0.0);
+        self.reference_bits = REST_BITS;
+        self.limited_reference = Tracks::both(0.0);
+        self.dt = Duration::ZERO;
+        self.dt_s = 0.0;
+        self.derive();
     }
 
     /// Replaces `C_L`, `C_R` without a bump in the correction.
@@ -338,6 +388,7 @@ impl CrossCoupledPi {
         let before = self.config.kp * self.epsilon(self.compensation, self.last_measured);
         let after = self.config.kp * self.epsilon(compensation, self.last_measured);
         self.compensation = compensation;
+        self.derive();
         self.absorb_into_integral(before - after);
     }
 
@@ -376,23 +427,39 @@ impl CrossCoupledPi {
         measured: Tracks<f32>,
         dt: Duration,
     ) -> Result<CouplingStep> {
-        let dt_s = step_secs(dt, self.config.max_step)?;
-        if !reference.is_finite() {
+        // A `dt` equal to the last step's was checked and converted then.
+        let new_dt = dt != self.dt;
+        let dt_s = if new_dt {
+            step_secs(dt, self.config.max_step)?
+        } else {
+            self.dt_s
+        };
+        // The usual reference is the last step's (the shaper holding its
+        // target): bit for bit the same, it was checked then, and its
+        // limited form and weights are kept.
+        let bits = [reference.left.to_bits(), reference.right.to_bits()];
+        let same_reference = bits == self.reference_bits;
+        if !same_reference && !reference.is_finite() {
             return Err(Error::InvalidInput("reference"));
         }
+        // The limit is finite, so this also rejects NaN and infinities.
         let limit = self.config.measurement_limit_mm_s;
-        bounded_input(measured.left, limit, "measured")?;
-        bounded_input(measured.right, limit, "measured")?;
-
-        let reference = limit_ratio(reference, self.config.command_limit_mm_s);
-        let s = crosstrack_fpu::sqrtf(
-            0.5 * (reference.left * reference.left + reference.right * reference.right),
-        );
-        if s >= self.config.min_coupling_speed_mm_s {
-            self.weights = Tracks::new(reference.right / s, reference.left / s);
+        if !(libm::fabsf(measured.left) <= limit && libm::fabsf(measured.right) <= limit) {
+            return Err(Error::InvalidInput("measured"));
         }
+
+        self.last_measured = measured;
+        if new_dt {
+            self.dt = dt;
+            self.dt_s = dt_s;
+        }
+        if !same_reference {
+            self.set_reference(reference, bits);
+        }
+        let reference = self.limited_reference;
         let w = self.weights;
-        let eps = self.epsilon(self.compensation, measured);
+        let cw = self.coupled_weights;
+        let eps = cw.left * measured.left - cw.right * measured.right;
         let p = self.config.kp * eps;
         let xmax = self.config.correction_limit_mm_s;
 
@@ -407,16 +474,32 @@ impl CrossCoupledPi {
         } else {
             (candidate, false)
         };
-        let held = held || libm::fabsf(integral) > xmax;
-        let integral = clamp(integral, -xmax, xmax);
+        // Limited to ±x_max, and held if that moved it (`|I| > x_max`).
+        let (integral, held) = if integral < -xmax {
+            (-xmax, true)
+        } else if integral > xmax {
+            (xmax, true)
+        } else {
+            (integral, held)
+        };
         let unlimited = p + integral;
-        let x = clamp(unlimited, -xmax, xmax);
+        // At the limit counts as limited (`|P + I| ≥ x_max`).
+        let (x, correction_limited) = if unlimited <= -xmax {
+            (if unlimited < -xmax { -xmax } else { unlimited }, true)
+        } else if unlimited >= xmax {
+            (if unlimited > xmax { xmax } else { unlimited }, true)
+        } else {
+            (unlimited, false)
+        };
 
         let unscaled = Tracks::new(reference.left - w.left * x, reference.right + w.right * x);
-        let command = limit_ratio(unscaled, self.config.command_limit_mm_s);
+        let (command, command_scaled) = if self.commands_fit {
+            (unscaled, false)
+        } else {
+            limit_ratio(unscaled, self.config.command_limit_mm_s)
+        };
 
         self.integral = integral;
-        self.last_measured = measured;
         Ok(CouplingStep {
             epsilon_mm_s: eps,
             proportional_mm_s: p,
@@ -425,10 +508,25 @@ impl CrossCoupledPi {
             weights: w,
             reference_mm_s: reference,
             command_mm_s: command,
-            correction_limited: libm::fabsf(unlimited) >= xmax,
-            command_scaled: command != unscaled,
+            correction_limited,
+            command_scaled,
             integrator_held: held,
         })
+    }
+
+    /// A new (finite) reference: its limited form and direction weights,
+    /// kept until the reference changes.
+    fn set_reference(&mut self, reference: Tracks<f32>, bits: [u32; 2]) {
+        let (limited, _) = limit_ratio(reference, self.config.command_limit_mm_s);
+        let s = crosstrack_fpu::sqrtf(
+            0.5 * (limited.left * limited.left + limited.right * limited.right),
+        );
+        if s >= self.config.min_coupling_speed_mm_s {
+            self.weights = Tracks::new(limited.right / s, limited.left / s);
+        }
+        self.reference_bits = bits;
+        self.limited_reference = limited;
+        self.derive();
     }
 
     fn epsilon(&self, c: Compensation, measured: Tracks<f32>) -> f32 {
@@ -443,12 +541,26 @@ impl CrossCoupledPi {
     }
 }
 
-/// `v` scaled down, if needed, so that neither side exceeds `limit` (mm/s),
-/// keeping the ratio of the two sides.
+/// The bits of the reference at rest, `(+0, +0)`: its weights are the
+/// initial ones (below the coupling speed, the direction is held), so a
+/// fresh or reset controller can treat it as already seen.
+const REST_BITS: [u32; 2] = [0, 0];
+
+/// Finite `v` scaled down, if needed, so that neither side exceeds `limit`
+/// (mm/s, `> 0`), keeping the ratio of the two sides; and whether it was
+/// scaled. (A scaled `v` always differs from `v`: the factor `limit/m` is
+/// at most `1 − 2⁻²⁴`, which moves the larger side by at least an ulp.)
 #[must_use]
-pub(crate) fn limit_ratio(v: Tracks<f32>, limit: f32) -> Tracks<f32> {
-    let m = v.max_abs();
-    if m > limit { v.scale(limit / m) } else { v }
+pub(crate) fn limit_ratio(v: Tracks<f32>, limit: f32) -> (Tracks<f32>, bool) {
+    // Plain comparisons: the operands are finite (no NaN rule needed), and
+    // both non-negative, so the larger is the same bits as `f32::max`'s.
+    let (l, r) = (libm::fabsf(v.left), libm::fabsf(v.right));
+    let m = if l > r { l } else { r };
+    if m > limit {
+        (v.scale(limit / m), true)
+    } else {
+        (v, false)
+    }
 }
 
 #[cfg(test)]
