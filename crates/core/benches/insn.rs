@@ -398,7 +398,7 @@ fn main() -> ExitCode {
         };
         let target = target.map_or_else(|| "—".to_owned(), |t| format!("≤ {t}"));
         println!(
-            "| {what} | {per_call:.0} ({:.2}× `pid`) | {target} | {verdict} |",
+            "| {what} | {per_call:.1} ({:.2}× `pid`) | {target} | {verdict} |",
             per_call / base_pc
         );
     }

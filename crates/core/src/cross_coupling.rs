@@ -304,6 +304,8 @@ pub struct CrossCoupledPi {
     /// beyond the command limit for this reference and these weights (with
     /// a margin for rounding): the commands then need no limiting.
     commands_fit: bool,
+    /// `−correction_limit_mm_s`.
+    neg_xmax: f32,
     /// The last step's `dt` and its length in seconds (already checked).
     dt: Duration,
     dt_s: f32,
@@ -326,6 +328,7 @@ impl CrossCoupledPi {
             limited_reference: Tracks::both(0.0),
             coupled_weights: Tracks::both(0.0),
             commands_fit: false,
+            neg_xmax: -config.correction_limit_mm_s,
             dt: Duration::ZERO,
             dt_s: 0.0,
         }
@@ -427,46 +430,76 @@ impl CrossCoupledPi {
         measured: Tracks<f32>,
         dt: Duration,
     ) -> Result<CouplingStep> {
-        // A `dt` equal to the last step's was checked and converted then.
-        let new_dt = dt != self.dt;
-        let dt_s = if new_dt {
-            step_secs(dt, self.config.max_step)?
-        } else {
-            self.dt_s
-        };
-        // The usual reference is the last step's (the shaper holding its
-        // target): bit for bit the same, it was checked then, and its
-        // limited form and weights are kept.
         let bits = [reference.left.to_bits(), reference.right.to_bits()];
+        // The usual step has the last step's `dt` (a fixed period) and
+        // reference (the shaper holding its target), bit for bit: both were
+        // checked, converted and turned into the limited reference and the
+        // weights then; and with the commands out of reach of the limit.
+        if dt == self.dt
+            && bits == self.reference_bits
+            && self.commands_fit
+            && self.is_plausible(measured)
+        {
+            return Ok(self.correct(measured, false));
+        }
+        self.step_in_full(reference, bits, measured, dt)
+    }
+
+    /// [`CrossCoupledPi::step`] with every check, for a new `dt` or
+    /// reference, commands that may need limiting, or an error.
+    #[inline(never)]
+    fn step_in_full(
+        &mut self,
+        reference: Tracks<f32>,
+        bits: [u32; 2],
+        measured: Tracks<f32>,
+        dt: Duration,
+    ) -> Result<CouplingStep> {
+        let dt_s = if dt == self.dt {
+            self.dt_s
+        } else {
+            step_secs(dt, self.config.max_step)?
+        };
+        // A reference bit for bit the last step's was finite.
         let same_reference = bits == self.reference_bits;
         if !same_reference && !reference.is_finite() {
             return Err(Error::InvalidInput("reference"));
         }
-        // The limit is finite, so this also rejects NaN and infinities.
-        let limit = self.config.measurement_limit_mm_s;
-        if !(libm::fabsf(measured.left) <= limit && libm::fabsf(measured.right) <= limit) {
+        if !self.is_plausible(measured) {
             return Err(Error::InvalidInput("measured"));
         }
-
-        self.last_measured = measured;
-        if new_dt {
-            self.dt = dt;
-            self.dt_s = dt_s;
-        }
+        self.dt = dt;
+        self.dt_s = dt_s;
         if !same_reference {
             self.set_reference(reference, bits);
         }
+        Ok(self.correct(measured, !self.commands_fit))
+    }
+
+    /// `|v| ≤ measurement_limit_mm_s` on both sides (the limit is finite, so
+    /// NaN and infinities are rejected too).
+    #[inline(always)]
+    fn is_plausible(&self, measured: Tracks<f32>) -> bool {
+        let limit = self.config.measurement_limit_mm_s;
+        libm::fabsf(measured.left) <= limit && libm::fabsf(measured.right) <= limit
+    }
+    /// The PI law on checked inputs, with the cached `dt`, limited
+    /// reference and weights; the commands are limited if `limit_commands`.
+    #[inline(always)]
+    fn correct(&mut self, measured: Tracks<f32>, limit_commands: bool) -> CouplingStep {
+        self.last_measured = measured;
+        let dt_s = self.dt_s;
         let reference = self.limited_reference;
         let w = self.weights;
         let cw = self.coupled_weights;
         let eps = cw.left * measured.left - cw.right * measured.right;
         let p = self.config.kp * eps;
-        let xmax = self.config.correction_limit_mm_s;
+        let (xmax, neg_xmax) = (self.config.correction_limit_mm_s, self.neg_xmax);
 
         // Clamping anti-windup: the integral may grow until the correction
         // reaches its limit, never beyond, and never beyond the limit itself.
         let candidate = self.integral + self.config.ki_per_s * eps * dt_s;
-        let (upper, lower) = (xmax - p, -xmax - p);
+        let (upper, lower) = (xmax - p, neg_xmax - p);
         let (integral, held) = if candidate > upper && candidate > self.integral {
             (self.integral.max(upper), true)
         } else if candidate < lower && candidate < self.integral {
@@ -475,8 +508,8 @@ impl CrossCoupledPi {
             (candidate, false)
         };
         // Limited to ±x_max, and held if that moved it (`|I| > x_max`).
-        let (integral, held) = if integral < -xmax {
-            (-xmax, true)
+        let (integral, held) = if integral < neg_xmax {
+            (neg_xmax, true)
         } else if integral > xmax {
             (xmax, true)
         } else {
@@ -484,8 +517,15 @@ impl CrossCoupledPi {
         };
         let unlimited = p + integral;
         // At the limit counts as limited (`|P + I| ≥ x_max`).
-        let (x, correction_limited) = if unlimited <= -xmax {
-            (if unlimited < -xmax { -xmax } else { unlimited }, true)
+        let (x, correction_limited) = if unlimited <= neg_xmax {
+            (
+                if unlimited < neg_xmax {
+                    neg_xmax
+                } else {
+                    unlimited
+                },
+                true,
+            )
         } else if unlimited >= xmax {
             (if unlimited > xmax { xmax } else { unlimited }, true)
         } else {
@@ -493,14 +533,14 @@ impl CrossCoupledPi {
         };
 
         let unscaled = Tracks::new(reference.left - w.left * x, reference.right + w.right * x);
-        let (command, command_scaled) = if self.commands_fit {
-            (unscaled, false)
-        } else {
+        let (command, command_scaled) = if limit_commands {
             limit_ratio(unscaled, self.config.command_limit_mm_s)
+        } else {
+            (unscaled, false)
         };
 
         self.integral = integral;
-        Ok(CouplingStep {
+        CouplingStep {
             epsilon_mm_s: eps,
             proportional_mm_s: p,
             integral_mm_s: integral,
@@ -511,7 +551,7 @@ impl CrossCoupledPi {
             correction_limited,
             command_scaled,
             integrator_held: held,
-        })
+        }
     }
 
     /// A new (finite) reference: its limited form and direction weights,

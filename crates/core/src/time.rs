@@ -92,8 +92,10 @@ impl Duration {
     pub fn as_secs_f32(self) -> f32 {
         // Below a second the whole part is 0 and `0.0 + f` is `f`: the
         // control periods take one conversion and one multiplication.
-        if self.micros < 1_000_000 {
-            return self.micros as f32 * 1e-6;
+        if let Ok(us) = u32::try_from(self.micros)
+            && us < 1_000_000
+        {
+            return us as f32 * 1e-6;
         }
         let (whole, frac) = match u32::try_from(self.micros) {
             // Below 2³² µs (71 minutes) the hardware divider does it.
