@@ -72,7 +72,7 @@ const ROWS: &[(&str, &str, Option<u32>)] = &[
     ),
     (
         "insn_supervisor_identifying",
-        "supervisor step (identifying, MRAC; mean over ticks)",
+        "supervisor step (identifying or converged, MRAC; mean over ticks)",
         None,
     ),
     (
@@ -270,8 +270,13 @@ fn child() {
         let out = insn_supervisor_fixed(black_box(&mut fixed), black_box(&supervisor_input(n)));
         black_box(out.map(|s| s.coupling.command_mm_s)).ok();
     }
+    // Identifying, then converged and refining, never fixed.
+    let refining = SupervisorConfig {
+        refine_for: None,
+        ..config
+    };
     let mut identifying =
-        Supervisor::identifying(config, model, coupling(), mrac()).expect("valid");
+        Supervisor::identifying(refining, model, coupling(), mrac()).expect("valid");
     for n in 0..CALLS {
         let out = insn_supervisor_identifying(
             black_box(&mut identifying),

@@ -424,6 +424,7 @@ impl CrossCoupledPi {
     /// * [`Error::InvalidTimeStep`] for a zero step or one beyond `max_step`.
     ///
     /// On error the controller state is unchanged.
+    #[inline(always)]
     pub fn step(
         &mut self,
         reference: Tracks<f32>,
@@ -442,6 +443,19 @@ impl CrossCoupledPi {
         {
             return Ok(self.correct(measured, false));
         }
+        self.step_in_full(reference, bits, measured, dt)
+    }
+
+    /// [`CrossCoupledPi::step`] without its inlined shortcut for the usual
+    /// step: the same result, in one out-of-line function (for callers
+    /// where code size matters more than the shortcut).
+    pub(crate) fn step_out_of_line(
+        &mut self,
+        reference: Tracks<f32>,
+        measured: Tracks<f32>,
+        dt: Duration,
+    ) -> Result<CouplingStep> {
+        let bits = [reference.left.to_bits(), reference.right.to_bits()];
         self.step_in_full(reference, bits, measured, dt)
     }
 

@@ -388,6 +388,22 @@ impl<I: Identifier> Supervisor<I> {
     /// On error nothing changes; the caller holds its last command (or
     /// stops, see `command_limits`).
     pub fn step(&mut self, input: &SupervisorInput) -> Result<SupervisorStep> {
+        if self.mode == Mode::Fixed {
+            self.step_fixed(input)
+        } else {
+            self.step_identifying(input)
+        }
+    }
+
+    /// The time since the previous step (the nominal period at the first),
+    /// the `dt` given to the control law, and the control law's step (with
+    /// its inlined shortcut for the usual step if `inline_coupling`).
+    #[inline(always)]
+    fn control(
+        &mut self,
+        input: &SupervisorInput,
+        inline_coupling: bool,
+    ) -> Result<(Duration, Duration, CouplingStep)> {
         let measured_dt = match self.last_step {
             None => self.config.control_period,
             Some(last) => {
@@ -406,7 +422,39 @@ impl<I: Identifier> Supervisor<I> {
             });
         }
         let dt = measured_dt.min(self.config.max_control_step);
-        let coupling = self.coupling.step(input.reference, input.measured, dt)?;
+        let coupling = if inline_coupling {
+            self.coupling.step(input.reference, input.measured, dt)?
+        } else {
+            self.coupling
+                .step_out_of_line(input.reference, input.measured, dt)?
+        };
+        Ok((measured_dt, dt, coupling))
+    }
+
+    /// A step in Fixed: only the coupling runs. The model input, the
+    /// straightness of the interval and the headings serve the identifier,
+    /// and [`Supervisor::restart_identification`] begins them afresh.
+    #[inline(never)]
+    fn step_fixed(&mut self, input: &SupervisorInput) -> Result<SupervisorStep> {
+        let (measured_dt, dt, coupling) = self.control(input, true)?;
+        self.last_step = Some(input.now);
+        self.last_reference = Some(coupling.reference_mm_s);
+        Ok(SupervisorStep {
+            coupling,
+            mode: Mode::Fixed,
+            dt,
+            dt_clamped: measured_dt > dt,
+            identification: None,
+            event: None,
+        })
+    }
+
+    /// A step while identifying, converged or degraded (the coupling out of
+    /// line: in the firmware's flash, one shortcut copy is enough).
+    #[inline(never)]
+    fn step_identifying(&mut self, input: &SupervisorInput) -> Result<SupervisorStep> {
+        let (measured_dt, dt, coupling) = self.control(input, false)?;
+        let dt_clamped = measured_dt > dt;
 
         // The reference of the previous step was in force during the elapsed
         // time, and the measured speeds are its averages over it.
@@ -451,7 +499,7 @@ impl<I: Identifier> Supervisor<I> {
             coupling,
             mode: self.mode,
             dt,
-            dt_clamped: measured_dt > dt,
+            dt_clamped,
             identification,
             event,
         })

@@ -158,6 +158,7 @@ impl Duration {
 
     /// The smaller of the two spans.
     #[must_use]
+    #[inline]
     pub fn min(self, other: Self) -> Self {
         core::cmp::min(self, other)
     }
