@@ -649,7 +649,15 @@ impl<I: Identifier> Supervisor<I> {
         let since = |t: Option<Instant>| t.map(|t| now.saturating_duration_since(t));
         let silent = since(self.last_usable_heading.or(self.identifying_since))
             .is_some_and(|d| d > self.config.degrade_after);
-        let converged = estimate.and_then(|e| self.converged(now, &e));
+        // Only Identifying and Degraded(NotConverged) ask for convergence;
+        // Converged needs the calibration alone (`acceptable`, once).
+        let may_converge = matches!(
+            self.mode,
+            Mode::Identifying | Mode::Degraded(DegradedReason::NotConverged)
+        );
+        let converged = estimate
+            .filter(|_| may_converge)
+            .and_then(|e| self.converged(now, &e));
         match self.mode {
             Mode::Fixed => None,
             Mode::Identifying | Mode::Degraded(DegradedReason::NotConverged)
