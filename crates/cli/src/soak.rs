@@ -69,3 +69,56 @@ pub(crate) fn soak_to(scenario: &Scenario, options: &Options<'_>) -> Result<Soak
     staging.commit()?;
     Ok(report)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn clean() -> SoakReport {
+        SoakReport {
+            simulated_s: 3600.0,
+            missions: 10,
+            periods: 120_000,
+            non_finite: 0,
+            over_limit: 0,
+            max_abs_command_mm_s: 120.0,
+            c_r_out_of_bounds: 0,
+            c_r_true: 1.003,
+            c_r_identified: vec![1.003],
+            c_r_not_stored: 0,
+            c_r_mean: 1.003,
+            c_r_std: 0.0,
+            c_r_drift: 0.0,
+            flash_writes: 1,
+            max_page_erases: 1,
+            faults: crosstrack_sim::metrics::FaultMetrics::default(),
+        }
+    }
+
+    /// Each broken invariant alone makes the soak a failure (exit status 1)
+    /// naming it with its count; a clean report passes.
+    #[test]
+    fn every_broken_invariant_fails_the_soak_with_its_count() {
+        assert_eq!(broken(&clean()), None);
+        let cases: [(fn(&mut SoakReport), &str); 3] = [
+            (|r| r.non_finite = 2, "2 non-finite signals"),
+            (|r| r.over_limit = 1, "1 commands over the limit"),
+            (
+                |r| r.c_r_out_of_bounds = 5,
+                "5 periods with C_R out of bounds",
+            ),
+        ];
+        for (set, says) in cases {
+            let mut r = clean();
+            set(&mut r);
+            let message = broken(&r).expect("a broken invariant fails");
+            assert!(message.contains(says), "{message}");
+        }
+        let mut all = clean();
+        all.non_finite = 1;
+        all.over_limit = 1;
+        all.c_r_out_of_bounds = 1;
+        let message = broken(&all).unwrap();
+        assert_eq!(message.matches(", ").count(), 2, "{message}");
+    }
+}

@@ -932,6 +932,8 @@ impl Scenario {
         self.imu_model()?;
         self.drive_mode()?;
         self.identifier_kind()?;
+        self.weave_mm_s()?;
+        self.apply_unconverged()?;
         self.mrac_config()?;
         self.rls_config()?;
         self.supervisor_config()?;
@@ -941,6 +943,7 @@ impl Scenario {
         finite("identify.base_mm_s", i.base_mm_s)?;
         non_negative("identify.amplitude_mm_s", i.amplitude_mm_s)?;
         positive("identify.period_s", i.period_s)?;
+        positive("identify.weave_period_s", i.weave_period_s)?;
         let d = &self.drive;
         if let Some(c) = d.c_r {
             let range = self.supervisor_config()?.c_r_range;

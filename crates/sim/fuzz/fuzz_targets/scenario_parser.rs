@@ -14,6 +14,7 @@ use crosstrack_core::mrac::Mrac;
 use crosstrack_core::orientation_model::OrientationModel;
 use crosstrack_core::rls::Rls;
 use crosstrack_core::supervisor::Supervisor;
+use crosstrack_core::track_geometry::{EstimatorConfig, GeometryEstimator};
 use crosstrack_sim::devices::sonar_estimator;
 use crosstrack_sim::plant::Plant;
 use crosstrack_sim::scenario::{IdentifierKind, Scenario};
@@ -50,6 +51,9 @@ fn check(s: &Scenario) {
     s.stack_level().unwrap_or_else(|e| fail("stack_level", &e));
     s.drive_mode().unwrap_or_else(|e| fail("drive_mode", &e));
     let kind = s.identifier_kind().unwrap_or_else(|e| fail("identifier_kind", &e));
+    // The identification run's options of a validated scenario are usable.
+    s.weave_mm_s().unwrap_or_else(|e| fail("weave_mm_s", &e));
+    s.apply_unconverged().unwrap_or_else(|e| fail("apply_unconverged", &e));
     let mrac = s.mrac_config().unwrap_or_else(|e| fail("mrac_config", &e));
     let rls = s.rls_config().unwrap_or_else(|e| fail("rls_config", &e));
     let supervisor = s
@@ -81,6 +85,11 @@ fn check(s: &Scenario) {
     let built = match kind {
         IdentifierKind::Mrac => Supervisor::identifying(supervisor, model, pi, mrac).map(drop),
         IdentifierKind::Rls => Supervisor::identifying(supervisor, model, pi, rls).map(drop),
+        IdentifierKind::Joint => {
+            let joint = GeometryEstimator::new(EstimatorConfig::new(gauge_mm))
+                .unwrap_or_else(|e| fail("GeometryEstimator::new", &e));
+            Supervisor::identifying(supervisor, model, pi, joint).map(drop)
+        }
     };
     built.unwrap_or_else(|e| fail("Supervisor::identifying", &e));
 }
