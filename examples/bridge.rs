@@ -246,15 +246,11 @@ where
         } => c,
         _ => return Err("nothing acceptable was identified: check the sonars".to_string()),
     };
+    // The record carries the gauge too when the identifier estimated it
+    // (the joint estimator; not this example's MRAC).
     let record = CalibrationRecord {
         generation: 1,
-        c_l: calibration.compensation.c_l(),
-        c_r: calibration.c_r(),
-        c_r_std: calibration.c_r_std,
-        k_l: model.k_l,
-        k_r: model.k_r,
-        tau_l_s: model_tau_s,
-        tau_r_s: model_tau_s,
+        ..crosstrack_executive::calibration::record(&calibration, model, (model_tau_s, model_tau_s))
     };
     let spread = record
         .c_r_std

@@ -11,9 +11,56 @@
 //! never a silently wrong `C_R`. A store is attempted once per boot (the
 //! medium rate-limits further writes on its own); a failed store keeps the
 //! robot running on the identified gains and is reported.
+//!
+//! # The odometry geometry
+//!
+//! An identification by the joint estimator
+//! (`crosstrack_core::track_geometry`) finds the effective gauge with
+//! `C_R`; [`record`] stores both (record version 2), and [`Boot::geometry`]
+//! gives them back as the [`Geometry`] the executive's odometry needs:
+//! hand it to [`crate::Executive::set_odometry_geometry`] after a boot. (A
+//! calibration fixed by the running supervisor is taken up by the
+//! executive itself.) A record without a gauge — from earlier firmware
+//! (version 1) or from an identifier of `C_R` alone — gives `None`: the
+//! odometry keeps the configured nominal gauge and equal radii, as before.
+//!
+//! ```
+//! use crosstrack_core::cross_coupling::Compensation;
+//! use crosstrack_core::orientation_model::{Calibration, OrientationModel};
+//! use crosstrack_core::track_geometry::Geometry;
+//! use crosstrack_executive::calibration::{self, Boot};
+//! use crosstrack_hal::calibration::CalibrationRecord;
+//!
+//! let identified = Calibration {
+//!     compensation: Compensation::new(1.0, 1.003)?,
+//!     rho: 1.0 / 1.003,
+//!     c_r_std: Some(2e-4),
+//!     b_p: 1.5e-3,
+//!     in_force: Compensation::UNITY,
+//!     gauge_mm: Some(663.3),
+//!     gauge_std_mm: Some(1.1),
+//! };
+//! let model = OrientationModel::default();
+//! let record = calibration::record(&identified, &model, (0.1, 0.1));
+//! assert_eq!(record.gauge_mm, Some(663.3));
+//! // What a reboot finds on the medium.
+//! let boot = Boot::Calibrated {
+//!     record,
+//!     compensation: Compensation::new(record.c_l, record.c_r)?,
+//! };
+//! assert_eq!(boot.geometry(), Some(Geometry { c_r: 1.003, gauge_mm: 663.3 }));
+//! // Without a gauge (version 1, or the MRAC): the nominal odometry stays.
+//! let bare = Boot::Calibrated {
+//!     record: CalibrationRecord { gauge_mm: None, gauge_std_mm: None, ..record },
+//!     compensation: Compensation::new(1.0, 1.003)?,
+//! };
+//! assert_eq!(bare.geometry(), None);
+//! # Ok::<(), crosstrack_core::Error>(())
+//! ```
 
 use crosstrack_core::cross_coupling::Compensation;
 use crosstrack_core::orientation_model::{Calibration, OrientationModel};
+use crosstrack_core::track_geometry::Geometry;
 use crosstrack_hal::calibration::{self, CalibrationRecord, CalibrationStore, Plausibility};
 
 /// What a robot boots into.
@@ -51,6 +98,35 @@ impl Boot {
             Self::Uncalibrated(_) => None,
         }
     }
+
+    /// The odometry geometry of the record booted from: its radius ratio
+    /// `C_R/C_L` (dimensionless) and identified gauge (mm); `None` when
+    /// uncalibrated or when the record has no gauge (version 1, or `C_R`
+    /// identified alone): the nominal geometry stands.
+    #[must_use]
+    pub fn geometry(&self) -> Option<Geometry> {
+        match self {
+            Self::Calibrated {
+                record,
+                compensation,
+            } => record.gauge_mm.map(|gauge_mm| Geometry {
+                c_r: compensation.ratio(),
+                gauge_mm,
+            }),
+            Self::Uncalibrated(_) => None,
+        }
+    }
+}
+
+/// The odometry geometry `calibration` identified: its radius ratio
+/// `C_R/C_L` (dimensionless) and effective gauge (mm), when it has a gauge
+/// (the joint estimator's); `None` when only `B_p` was identified.
+#[must_use]
+pub fn geometry(calibration: &Calibration) -> Option<Geometry> {
+    calibration.gauge_mm.map(|gauge_mm| Geometry {
+        c_r: calibration.compensation.ratio(),
+        gauge_mm,
+    })
 }
 
 /// Loads the calibration from `store` and checks it against `limits`.
@@ -80,8 +156,10 @@ pub fn boot<C: CalibrationStore>(store: &mut C, limits: &Plausibility) -> Boot {
     }
 }
 
-/// The record of an identified `calibration` with the controller's drive
-/// model (`K_L`, `K_R`) and the drive-loop time constants `tau_s`, s.
+/// The record of an identified `calibration` (its gains, `C_R`'s spread, and
+/// its gauge and the gauge's spread when it identified them) with the
+/// controller's drive model (`K_L`, `K_R`) and the drive-loop time
+/// constants `tau_s`, s. Generation 0 (the store assigns it).
 #[must_use]
 pub fn record(
     calibration: &Calibration,
@@ -97,6 +175,8 @@ pub fn record(
         k_r: model.k_r,
         tau_l_s: tau_s.0,
         tau_r_s: tau_s.1,
+        gauge_mm: calibration.gauge_mm,
+        gauge_std_mm: calibration.gauge_std_mm,
     }
 }
 

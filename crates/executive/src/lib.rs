@@ -27,6 +27,7 @@ use crosstrack_core::identifier::{Heading, Identifier};
 use crosstrack_core::independent::IndependentP;
 use crosstrack_core::supervisor::{Supervisor, SupervisorInput, SupervisorStep, TimedHeading};
 use crosstrack_core::time::{Duration, Instant};
+use crosstrack_core::track_geometry::Geometry;
 use crosstrack_core::tracks::Tracks;
 use crosstrack_hal::orientation::{
     self, Echo, HeadingSample, HeadingSensor, NoHeading, OrientationSensor, SonarId,
@@ -102,7 +103,8 @@ pub enum HeadingSource {
 pub struct ExecutiveConfig {
     /// Control period (the paper's 30 ms): `dt` of the first tick.
     pub control_period: Duration,
-    /// Gauge for odometry, mm (nominal).
+    /// Gauge for odometry, mm (nominal): the odometry's gauge until an
+    /// identified one is set ([`Executive::set_odometry_geometry`]).
     pub gauge_mm: f32,
     /// Command shaping.
     pub limits: CommandLimits,
@@ -201,6 +203,10 @@ pub struct Executive<L, R, S, I, H = NoHeading> {
     control: Control<I>,
     shaper: CommandShaper,
     odometry: DeadReckoning,
+    /// The geometry the odometry and the estimator's motion use.
+    geometry: Geometry,
+    /// The geometry last taken from a fixed supervisor's calibration.
+    adopted: Option<Geometry>,
     started: bool,
     last: Option<(Instant, Tracks<i64>)>,
     odometer_mm: f32,
@@ -287,6 +293,8 @@ where
             control,
             shaper,
             odometry,
+            geometry: Geometry::nominal(config.gauge_mm),
+            adopted: None,
             started: false,
             last: None,
             odometer_mm: 0.0,
@@ -411,16 +419,23 @@ where
             }
         };
         self.last_measured = measured;
+        // The tracks' true distances and speeds: the encoders' at the
+        // nominal radius, split by the identified radius ratio (the same
+        // values for the nominal geometry).
+        let (ground, ground_mm_s) = (
+            self.geometry.true_distances(travelled),
+            self.geometry.true_distances(measured),
+        );
         // Odometry refuses absurd steps; the pose then simply does not move.
         let pose = self
             .odometry
-            .advance(travelled)
+            .advance(ground)
             .unwrap_or_else(|_| self.odometry.pose());
-        self.odometer_mm += travelled.mean();
+        self.odometer_mm += ground.mean();
 
         let motion = Motion::new(
-            measured.mean(),
-            measured.difference() / self.config.gauge_mm,
+            ground_mm_s.mean(),
+            ground_mm_s.difference() / self.geometry.gauge_mm,
         );
         let sonar_errors = self.drain_sonar(motion, &mut faults);
         let orientation = self.estimator.current(now);
@@ -501,6 +516,7 @@ where
             self.monitor.report(Fault::DriveFailed, now);
         }
         self.last_command = command;
+        self.adopt_fixed_geometry();
         Ok(Report {
             now,
             dt,
@@ -542,6 +558,27 @@ where
                 Ok((step.coupling.command_mm_s, Some(step.coupling), Some(step)))
             }
             Control::Independent(loops) => Ok((loops.step(reference, measured)?, None, None)),
+        }
+    }
+
+    /// Takes up the geometry of the calibration a hybrid supervisor fixed
+    /// (in this tick, or through [`Executive::control_mut`]), once per
+    /// calibration: from the next tick the odometry is calibrated. A
+    /// calibration without a gauge, or one whose geometry is invalid (a
+    /// supervisor never fixes one), leaves the geometry in force.
+    fn adopt_fixed_geometry(&mut self) {
+        let Control::Hybrid(sup) = &self.control else {
+            return;
+        };
+        if sup.mode() != crosstrack_core::supervisor::Mode::Fixed {
+            return;
+        }
+        let fixed = sup.calibration().as_ref().and_then(calibration::geometry);
+        if fixed.is_some() && fixed != self.adopted {
+            self.adopted = fixed;
+            if let Some(g) = fixed {
+                let _ = self.set_odometry_geometry(g);
+            }
         }
     }
 
@@ -618,6 +655,34 @@ where
         self.odometry.pose()
     }
 
+    /// The geometry the odometry (and the motion handed to the twin-sonar
+    /// estimator) uses: the nominal one (`C_R` 1, [`ExecutiveConfig::gauge_mm`])
+    /// until an identified one is set or taken up.
+    #[must_use]
+    pub const fn odometry_geometry(&self) -> Geometry {
+        self.geometry
+    }
+
+    /// Calibrates the odometry: from the next tick, the encoder distances
+    /// (at the nominal diameter) are split by `geometry`'s radius ratio
+    /// `C_R/C_L` into the tracks' true distances
+    /// ([`Geometry::true_distances`]) and turn the robot over its effective
+    /// gauge, mm. The pose is kept. Give it the geometry of the record
+    /// booted from ([`calibration::Boot::geometry`]); a hybrid supervisor
+    /// that fixes an identified calibration with a gauge sets it itself.
+    ///
+    /// # Errors
+    /// [`ExecError::Control`] ([`crosstrack_core::Error::InvalidParameter`]
+    /// naming `c_r` or `gauge_mm`) for a geometry outside
+    /// [`Geometry::validate`]'s ranges; nothing is changed.
+    pub fn set_odometry_geometry(&mut self, geometry: Geometry) -> Result<(), ExecError> {
+        geometry.validate().map_err(ExecError::Control)?;
+        self.odometry = DeadReckoning::new(geometry.gauge_mm, self.odometry.pose())
+            .map_err(ExecError::Control)?;
+        self.geometry = geometry;
+        Ok(())
+    }
+
     /// Resets the odometry pose (a new run from a known place).
     ///
     /// # Errors
@@ -629,7 +694,8 @@ where
     }
 
     /// Distance travelled by the robot's centre by the encoders since start
-    /// or the last [`Executive::reset_pose`], mm.
+    /// or the last [`Executive::reset_pose`], mm (at the true radii once an
+    /// odometry geometry is set: [`Executive::set_odometry_geometry`]).
     #[must_use]
     pub const fn odometer_mm(&self) -> f32 {
         self.odometer_mm

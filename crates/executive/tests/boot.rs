@@ -31,6 +31,8 @@ fn record(c_r: f32) -> CalibrationRecord {
         k_r: 7.458e-3,
         tau_l_s: 0.1,
         tau_r_s: 0.1,
+        gauge_mm: Some(663.3),
+        gauge_std_mm: Some(1.2),
     }
 }
 

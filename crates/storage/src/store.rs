@@ -10,7 +10,7 @@ use crosstrack_hal::flash::{self, Flash};
 /// Largest program word the store supports, bytes.
 pub const MAX_WORD_SIZE: usize = 64;
 
-/// Room for the record padded to whole words (at most 86 bytes for words of
+/// Room for the record padded to whole words (at most 64 bytes for words of
 /// up to [`MAX_WORD_SIZE`] bytes).
 const BUF: usize = 128;
 
@@ -35,6 +35,10 @@ pub struct Config {
     /// Relative tolerance (fraction) on `C_L`, `K_L`, `K_R`, `τ_L`, `τ_R`
     /// for the "unchanged" test.
     pub gain_tolerance: f32,
+    /// Relative tolerance (fraction) on the identified gauge for the
+    /// "unchanged" test; a record with a gauge and one without always
+    /// differ.
+    pub gauge_tolerance: f32,
 }
 
 impl Config {
@@ -47,8 +51,13 @@ impl Config {
 }
 
 impl Default for Config {
-    /// Slots at pages 0 and 1, default plausibility, 4 h between writes,
-    /// `C_R` tolerance 1e-3, gain tolerance 1e-3 (0.1 %).
+    /// Slots at pages 0 and 1, default plausibility (give it the robot's
+    /// nominal gauge with [`Plausibility::with_nominal_gauge`] to bound the
+    /// identified gauge to 0.5–3 times it), 4 h between writes, `C_R`
+    /// tolerance 1e-3, gain tolerance 1e-3 (0.1 %), gauge tolerance 5e-3
+    /// (0.5 %). The `C_R` and gauge tolerances are about twice the spread
+    /// at which the supervisor calls an identification converged (5e-4 and
+    /// 0.2 %): a re-identification of the same robot is "unchanged".
     fn default() -> Self {
         Self {
             first_page: 0,
@@ -57,6 +66,7 @@ impl Default for Config {
             min_interval: Self::DEFAULT_MIN_INTERVAL,
             c_r_tolerance: 1e-3,
             gain_tolerance: 1e-3,
+            gauge_tolerance: 5e-3,
         }
     }
 }
@@ -287,7 +297,10 @@ impl<F: Flash> TwoSlotStore<F> {
             return Err(ConfigError::Geometry);
         }
         let tolerance_ok = |t: f32| t.is_finite() && t >= 0.0;
-        if !(tolerance_ok(config.c_r_tolerance) && tolerance_ok(config.gain_tolerance)) {
+        if !(tolerance_ok(config.c_r_tolerance)
+            && tolerance_ok(config.gain_tolerance)
+            && tolerance_ok(config.gauge_tolerance))
+        {
             return Err(ConfigError::Tolerance);
         }
         let padded = CalibrationRecord::SIZE
@@ -371,8 +384,10 @@ impl<F: Flash> TwoSlotStore<F> {
         self.now = now;
     }
 
-    /// Decodes one slot (CRC, version, plausibility with
-    /// [`Config::plausibility`]).
+    /// Decodes one slot (magic, version, CRC, plausibility with
+    /// [`Config::plausibility`]): the record at the slot's start, of either
+    /// version (a version 1 record of earlier firmware is followed by its
+    /// padding and erased bytes, which are not part of it).
     ///
     /// # Errors
     /// [`StoreError::Flash`] when the medium cannot be read.
@@ -384,7 +399,7 @@ impl<F: Flash> TwoSlotStore<F> {
         self.flash
             .read(self.slot_offset(slot), &mut bytes)
             .map_err(StoreError::Flash)?;
-        Ok(CalibrationRecord::decode_with(
+        Ok(CalibrationRecord::decode_prefix_with(
             &bytes,
             &self.config.plausibility,
         ))
@@ -420,17 +435,26 @@ impl<F: Flash> TwoSlotStore<F> {
     }
 
     /// `true` when `a` and `b` hold the same calibration within the
-    /// tolerances (generation and `c_r_std` are not compared).
+    /// tolerances (generation, `c_r_std` and `gauge_std_mm` are not
+    /// compared; a record with a gauge differs from one without, so a
+    /// version 1 calibration is rewritten once its gauge is identified).
     #[must_use]
     pub fn same_calibration(&self, a: &CalibrationRecord, b: &CalibrationRecord) -> bool {
-        let rel =
-            |x: f32, y: f32| (x - y).abs() <= self.config.gain_tolerance * x.abs().max(y.abs());
+        let within =
+            |x: f32, y: f32, tolerance: f32| (x - y).abs() <= tolerance * x.abs().max(y.abs());
+        let rel = |x: f32, y: f32| within(x, y, self.config.gain_tolerance);
+        let gauge = match (a.gauge_mm, b.gauge_mm) {
+            (Some(x), Some(y)) => within(x, y, self.config.gauge_tolerance),
+            (None, None) => true,
+            _ => false,
+        };
         (a.c_r - b.c_r).abs() <= self.config.c_r_tolerance
             && rel(a.c_l, b.c_l)
             && rel(a.k_l, b.k_l)
             && rel(a.k_r, b.k_r)
             && rel(a.tau_l_s, b.tau_l_s)
             && rel(a.tau_r_s, b.tau_r_s)
+            && gauge
     }
 
     /// Stores `record` at time `now`:

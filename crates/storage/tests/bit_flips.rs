@@ -44,22 +44,22 @@ fn every_bit_flip_of_either_slot_falls_back_to_the_other() {
     );
     let flips = flip_every_bit(&base, 1, older) + flip_every_bit(&base, 0, newest);
     eprintln!("bit flips detected with two valid slots: {flips}");
-    assert_eq!(flips, 2 * 352);
+    assert_eq!(flips, 2 * 416);
 }
 
 #[test]
 fn every_bit_flip_of_the_only_record_gives_uncalibrated() {
     let (base, _) = stored::<128, 2, 4>(1, &[rec(1)]);
-    assert_eq!(flip_every_bit(&base, 0, None), 352);
+    assert_eq!(flip_every_bit(&base, 0, None), 416);
 }
 
 #[test]
 fn padding_is_not_part_of_the_record() {
-    // With 8-byte words the record is padded to 48 bytes; flipping a padding
+    // With 8-byte words the record is padded to 56 bytes; flipping a padding
     // bit changes nothing that is loaded.
     let (base, newest) = stored::<128, 4, 8>(2, &[rec(1), rec(2)]);
     let start = slot_range::<128, 4, 8>(2, 1).start;
-    for bit in RECORD * 8..48 * 8 {
+    for bit in RECORD * 8..56 * 8 {
         let mut f = base.clone();
         assert!(f.flip_bit(start * 8 + bit));
         assert_eq!(boot(&mut f, config(2)).load().unwrap(), newest);

@@ -34,8 +34,8 @@ fn image(older: Option<&CalibrationRecord>, bytes: &[u8; RECORD]) -> Mock {
 /// `bytes` (CRC-valid) must never load: with an older valid record that
 /// one is loaded, alone it is uncalibrated.
 fn assert_rejected_bytes(bytes: &[u8; RECORD], limits: Plausibility, what: &str) {
-    let crc = u32::from_le_bytes(bytes[40..].try_into().unwrap());
-    assert_eq!(crc, crc32(&bytes[..40]), "{what}: the CRC must be valid");
+    let crc = u32::from_le_bytes(bytes[48..].try_into().unwrap());
+    assert_eq!(crc, crc32(&bytes[..48]), "{what}: the CRC must be valid");
     // C_R = 1.0: plausible under every range tried here.
     let older = CalibrationRecord {
         generation: 1,
@@ -185,16 +185,79 @@ fn tau_r_absurd() {
 }
 
 #[test]
+fn gauge_not_finite_or_outside_the_absolute_limits() {
+    // Default limits: 10 mm to 10 m, whatever the robot.
+    for g in [
+        f32::NAN,
+        f32::INFINITY,
+        f32::NEG_INFINITY,
+        -640.0,
+        0.0,
+        9.9,
+        10_001.0,
+    ] {
+        assert_rejected(
+            CalibrationRecord {
+                gauge_mm: Some(g),
+                gauge_std_mm: None,
+                ..rec(2)
+            },
+            "gauge_mm",
+        );
+    }
+}
+
+#[test]
+fn gauge_outside_the_nominal_factors() {
+    // A store told the nominal 600 mm gauge takes 300 to 1 800 mm.
+    let told = Plausibility::default().with_nominal_gauge(600.0);
+    for g in [299.0, 1_801.0, 5_000.0] {
+        let r = CalibrationRecord {
+            gauge_mm: Some(g),
+            gauge_std_mm: Some(1.0),
+            ..rec(2)
+        };
+        assert!(
+            CalibrationRecord::decode(&r.encode()).is_ok(),
+            "{g}: plausible by default"
+        );
+        assert_rejected_with(r, told, "gauge_mm against the nominal gauge");
+    }
+}
+
+#[test]
+fn gauge_std_negative_not_finite_wider_than_the_gauge_or_alone() {
+    let gauge = rec(2).gauge_mm.unwrap();
+    for s in [-1e-3, f32::NAN, f32::INFINITY, gauge * 1.01] {
+        assert_rejected(
+            CalibrationRecord {
+                gauge_std_mm: Some(s),
+                ..rec(2)
+            },
+            "gauge_std_mm",
+        );
+    }
+    assert_rejected(
+        CalibrationRecord {
+            gauge_mm: None,
+            gauge_std_mm: Some(1.0),
+            ..rec(2)
+        },
+        "gauge_std_mm without a gauge",
+    );
+}
+
+#[test]
 fn unknown_version() {
-    for version in [0_u16, 2, 0xFFFF] {
+    for version in [0_u16, 3, 0xFFFF] {
         let mut bytes = CalibrationRecord {
             generation: 2,
             ..rec(2)
         }
         .encode();
         bytes[4..6].copy_from_slice(&version.to_le_bytes());
-        let crc = crc32(&bytes[..40]);
-        bytes[40..].copy_from_slice(&crc.to_le_bytes());
+        let crc = crc32(&bytes[..48]);
+        bytes[48..].copy_from_slice(&crc.to_le_bytes());
         assert_eq!(CalibrationRecord::decode(&bytes), Err(DecodeError::Version));
         assert_rejected_bytes(&bytes, Plausibility::default(), "version");
     }
@@ -209,8 +272,21 @@ fn the_limits_themselves_are_plausible() {
         k_l: 1.0,
         tau_r_s: 10.0,
         c_r_std: Some(0.0),
+        gauge_mm: Some(10_000.0),
+        gauge_std_mm: Some(10_000.0),
         ..rec(2)
     };
     let mut f = image(None, &edge.encode());
     assert_eq!(boot(&mut f, config(1)).load().unwrap(), Some(edge));
+    let low = CalibrationRecord {
+        gauge_mm: Some(300.0),
+        gauge_std_mm: Some(0.0),
+        ..edge
+    };
+    let told = crosstrack_storage::Config {
+        plausibility: Plausibility::default().with_nominal_gauge(600.0),
+        ..config(1)
+    };
+    let mut f = image(None, &low.encode());
+    assert_eq!(boot(&mut f, told).load().unwrap(), Some(low));
 }

@@ -5,16 +5,18 @@
 //!
 //! A step is one byte programmed or one word erased (see `mock`); a cut at
 //! step `n` lets `n` steps complete and interrupts the next, leaving it
-//! torn. The three geometries cover one, two and three pages per slot and
-//! 4-, 8- and 16-byte words.
+//! torn. The three geometries cover one, two and four pages per slot and
+//! 4-, 8- and 16-byte words. The first store of this code over a medium of
+//! earlier firmware (a version 1 record) is cut at every step too.
 
 mod common;
 
 use common::{
-    T, as_written, assert_clean, assert_untouched, boot, config, decoded, protect_newest, rec,
-    stored,
+    RECORD_V1, T, as_written, assert_clean, assert_untouched, boot, config, decoded, encode_v1,
+    protect_newest, rec, stored, without_gauge,
 };
 use crosstrack_hal::calibration::{CalibrationRecord, CalibrationStore};
+use crosstrack_hal::flash::Flash;
 use crosstrack_storage::StoreError;
 use crosstrack_storage::mock::{MockError, MockFlash};
 
@@ -149,16 +151,16 @@ fn a_cut_at_every_step_of_three_stores() {
     let counts = [
         every_single_cut::<128, 2, 4>(1),
         every_single_cut::<128, 4, 8>(2),
-        every_single_cut::<96, 6, 16>(3),
+        every_single_cut::<128, 8, 16>(4),
     ];
     eprintln!(
         "single cuts over three stores: {counts:?} cut points (64-byte slots of 1 page/4-byte \
-         words, 2 pages/8-byte words; 48-byte slots of 3 pages/16-byte words), {} in all",
+         words, 2 pages/8-byte words, 4 pages/16-byte words), {} in all",
         counts.iter().sum::<u64>()
     );
-    // Per store: one step per word erased, one per byte programmed.
-    // 16 + 44, 2 × 4 + 48, 3 × 1 + 48.
-    assert_eq!(counts, [3 * 60, 3 * 56, 3 * 51]);
+    // Per store: one step per word erased, one per byte programmed (the
+    // 52-byte record padded to whole words): 16 + 52, 2 × 4 + 56, 4 × 1 + 64.
+    assert_eq!(counts, [3 * 68, 3 * 64, 3 * 68]);
 }
 
 #[test]
@@ -166,13 +168,13 @@ fn every_pair_of_cuts_over_two_stores() {
     let counts = [
         every_pair_of_cuts::<128, 2, 4>(1),
         every_pair_of_cuts::<128, 4, 8>(2),
-        every_pair_of_cuts::<96, 6, 16>(3),
+        every_pair_of_cuts::<128, 8, 16>(4),
     ];
     eprintln!(
         "pairs of cuts over two stores: {counts:?}, {} in all",
         counts.iter().sum::<u64>()
     );
-    assert_eq!(counts, [60 * 60, 56 * 56, 51 * 51]);
+    assert_eq!(counts, [68 * 68, 64 * 64, 68 * 68]);
 }
 
 #[test]
@@ -194,21 +196,53 @@ fn tear_patterns_do_not_matter() {
 
 #[test]
 fn only_the_last_step_makes_the_record_in_flight_visible() {
-    // On one page of 4-byte words: erase (16 steps), then 44 bytes. The new
+    // On one page of 4-byte words: erase (16 steps), then 52 bytes. The new
     // record becomes the loaded one only once its last byte is programmed.
     let (base, acked) = stored::<128, 2, 4>(1, &[rec(1)]);
     let r = rec(2);
     // (A last byte of 0xFF would need no programming: the record would be
     // complete one step earlier.)
-    assert_ne!(as_written(&r, acked.as_ref()).encode()[43], 0xFF);
-    for cut in [0, 15, 16, 17, 30, 58, 59] {
+    assert_ne!(as_written(&r, acked.as_ref()).encode()[51], 0xFF);
+    for cut in [0, 15, 16, 17, 30, 58, 59, 66, 67] {
         let mut f = base.clone();
         cut_store(&mut f, 1, &r, cut, 3);
         let loaded = reboot_load(&mut f, 1);
         assert_eq!(loaded, acked, "cut {cut}");
     }
     let mut f = base.clone();
-    f.cut_after(60);
+    f.cut_after(68);
     boot(&mut f, config(1)).store(&r).unwrap();
     assert_eq!(reboot_load(&mut f, 1), Some(as_written(&r, acked.as_ref())));
+}
+
+#[test]
+fn the_first_store_over_earlier_firmware_is_cut_safe() {
+    // Slot A holds a version 1 record, as earlier firmware wrote it (44
+    // bytes, already whole 4-byte words); this code loads it without a
+    // gauge, and its first store (version 2, with a gauge) goes to slot B.
+    let old = without_gauge(&rec(1));
+    let mut base = MockFlash::<128, 2, 4>::new();
+    base.erase_page(0).unwrap();
+    base.program(0, &encode_v1(&old)).unwrap();
+    assert_eq!(reboot_load(&mut base, 1), Some(old));
+    let r = rec(2);
+    assert!(r.gauge_mm.is_some());
+    let in_flight = as_written(&r, Some(&old));
+    let steps = steps_of(&base, 1, &r);
+    assert_eq!(steps, 16 + 52);
+    for cut in 0..steps {
+        let mut f = base.clone();
+        cut_store(&mut f, 1, &r, cut, cut);
+        let loaded = reboot_load(&mut f, 1);
+        assert!(
+            loaded == Some(old) || loaded == Some(in_flight),
+            "cut {cut}: {loaded:?}"
+        );
+        // The version 1 record is never touched: the next store overwrites
+        // the torn slot B, or (after the completed one) slot A.
+        assert_eq!(&f.contents()[..RECORD_V1], &encode_v1(&old));
+    }
+    let mut f = base.clone();
+    boot(&mut f, config(1)).store_at(T, &r).unwrap();
+    assert_eq!(reboot_load(&mut f, 1), Some(in_flight));
 }

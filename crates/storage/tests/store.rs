@@ -108,7 +108,7 @@ fn configurations_that_do_not_fit_are_rejected_with_the_flash() {
         assert_eq!(r.error, error, "{cfg:?}");
         assert_eq!(r.flash.steps(), 0);
     }
-    // 32-byte pages cannot hold the 44-byte record alone.
+    // 32-byte pages cannot hold the 52-byte record alone.
     let small = TwoSlotStore::new(MockFlash::<128, 4, 4>::new(), config(1), T);
     assert_eq!(small.unwrap_err().error, ConfigError::SlotTooSmall);
     // Words larger than MAX_WORD_SIZE.
@@ -137,7 +137,7 @@ fn slots_at_an_offset_leave_the_other_pages_alone() {
     let mut s = boot(&mut f, cfg);
     assert_eq!(s.slot_offset(Slot::A), 96);
     assert_eq!(s.slot_offset(Slot::B), 160);
-    assert_eq!(s.programmed_len(), 48);
+    assert_eq!(s.programmed_len(), 56);
     for i in 0..5 {
         s.store_at(T, &rec(i)).unwrap();
     }

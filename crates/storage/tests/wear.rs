@@ -158,6 +158,45 @@ fn the_trait_store_uses_the_time_it_was_given() {
     assert_eq!(s.load().unwrap().map(|r| r.c_r), Some(rec(2).c_r));
 }
 
+#[test]
+fn the_gauge_counts_in_unchanged() {
+    let mut f = Mock::new();
+    let r = rec(1);
+    let gauge = r.gauge_mm.unwrap();
+    // Stored without a gauge (as from earlier firmware or the MRAC).
+    let bare = CalibrationRecord {
+        gauge_mm: None,
+        gauge_std_mm: None,
+        ..r
+    };
+    let mut s = limited(&mut f, Instant::ZERO);
+    s.store_at(T, &bare).unwrap();
+    let mut t = HOUR;
+    let mut store = |s: &mut TwoSlotStore<&mut Mock>, x: &CalibrationRecord| {
+        t = t.saturating_add(HOUR.saturating_mul(5));
+        s.store_at(at(t), x).unwrap().wrote()
+    };
+    // The same C_R with an identified gauge is new: written.
+    assert!(store(&mut s, &r));
+    // Within 0.5 % (and any std): unchanged.
+    for nearly in [gauge * 1.004_9, gauge * 0.995_1] {
+        let n = CalibrationRecord {
+            gauge_mm: Some(nearly),
+            gauge_std_mm: Some(9.0),
+            ..r
+        };
+        assert!(!store(&mut s, &n), "{nearly}");
+    }
+    // Beyond: written; and dropping the gauge again is a change too.
+    let moved = CalibrationRecord {
+        gauge_mm: Some(gauge * 1.006),
+        ..r
+    };
+    assert!(store(&mut s, &moved));
+    assert!(store(&mut s, &bare));
+    assert_eq!(f.erase_counts(), &[2, 2]);
+}
+
 // The 10-year duty cycle.
 
 /// 500 ms identifier ticks in an 8-hour session.

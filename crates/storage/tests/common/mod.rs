@@ -4,18 +4,23 @@
 #![allow(dead_code, unreachable_pub)]
 
 use crosstrack_core::time::{Duration, Instant};
-use crosstrack_hal::calibration::{CalibrationRecord, CalibrationStore, generation_newer};
+use crosstrack_hal::calibration::{CalibrationRecord, CalibrationStore, crc32, generation_newer};
 use crosstrack_hal::flash::Flash;
 use crosstrack_storage::mock::MockFlash;
 use crosstrack_storage::{Config, TwoSlotStore};
 
-/// The record size on hal's table: 44 bytes.
-pub const RECORD: usize = 44;
+/// The record size on hal's table (version 2): 52 bytes.
+pub const RECORD: usize = 52;
+
+/// The size of a version 1 record (earlier firmware): 44 bytes.
+pub const RECORD_V1: usize = 44;
 
 /// A plausible record, distinct for each `i` (its `C_R` moves by 0.01, far
-/// beyond the "unchanged" tolerance).
+/// beyond the "unchanged" tolerance); two in three carry an identified
+/// gauge (with its std for even `i`).
 pub fn rec(i: u32) -> CalibrationRecord {
     let step = (i % 40) as f32 * 0.01;
+    let gauge_mm = (!i.is_multiple_of(3)).then_some(620.0 + 1_000.0 * step);
     CalibrationRecord {
         generation: 1_000 + i,
         c_l: 1.0,
@@ -29,6 +34,30 @@ pub fn rec(i: u32) -> CalibrationRecord {
         k_r: 7.458e-3,
         tau_l_s: 0.1,
         tau_r_s: 0.12,
+        gauge_mm,
+        gauge_std_mm: gauge_mm.filter(|_| i.is_multiple_of(2)).map(|_| 1.5),
+    }
+}
+
+/// `r` as earlier firmware encoded it (version 1: no gauge, the CRC over
+/// the first 40 bytes), built from version 2's bytes, which share those 40
+/// bytes apart from the version (hal's golden records check that).
+pub fn encode_v1(r: &CalibrationRecord) -> [u8; RECORD_V1] {
+    let mut out = [0_u8; RECORD_V1];
+    out[..40].copy_from_slice(&r.encode()[..40]);
+    out[4..6].copy_from_slice(&1_u16.to_le_bytes());
+    out[6..8].copy_from_slice(&u16::from(r.c_r_std.is_some()).to_le_bytes());
+    let crc = crc32(&out[..40]);
+    out[40..].copy_from_slice(&crc.to_le_bytes());
+    out
+}
+
+/// `r` as a version 1 record carries it: without a gauge.
+pub fn without_gauge(r: &CalibrationRecord) -> CalibrationRecord {
+    CalibrationRecord {
+        gauge_mm: None,
+        gauge_std_mm: None,
+        ..*r
     }
 }
 
@@ -75,14 +104,15 @@ pub fn slot_range<const N: usize, const P: usize, const W: usize>(
     i * len..(i + 1) * len
 }
 
-/// The oracle: each slot decoded from the raw bytes with hal's `decode`.
+/// The oracle: each slot decoded from the raw bytes with hal's
+/// `decode_prefix` (a record of either version at the slot's start).
 pub fn decoded<const N: usize, const P: usize, const W: usize>(
     f: &MockFlash<N, P, W>,
     pages_per_slot: usize,
 ) -> [Option<CalibrationRecord>; 2] {
     [0, 1].map(|i| {
         let start = slot_range::<N, P, W>(pages_per_slot, i).start;
-        CalibrationRecord::decode(&f.contents()[start..start + RECORD]).ok()
+        CalibrationRecord::decode_prefix(&f.contents()[start..start + RECORD]).ok()
     })
 }
 
