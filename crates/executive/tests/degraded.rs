@@ -1,8 +1,11 @@
 //! The executive's degraded modes against ideal fake tracks with injected
 //! faults: each fault class, its detection bound, its action, and its end.
 
+mod common;
+
 use std::cell::Cell;
 
+use common::Silent;
 use crosstrack_core::degraded::{Action, Fault};
 use crosstrack_core::identifier::AnyIdentifier;
 use crosstrack_core::independent::{IndependentConfig, IndependentP};
@@ -10,7 +13,6 @@ use crosstrack_core::time::{Duration, Instant};
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::{Control, Executive, ExecutiveConfig, Report};
 use crosstrack_faults::{DriveFaults, FaultyDrive, SonarFaults};
-use crosstrack_hal::orientation::{self, OrientationSensor, Ping};
 use crosstrack_hal::track_drive::{self, Mode, TrackDrive};
 use crosstrack_sonar::{SonarConfig, TwinSonar};
 use proptest::prelude::*;
@@ -83,22 +85,6 @@ impl TrackDrive for Track {
         self.command_mm_s = 0.0;
         self.idle = true;
         Ok(())
-    }
-}
-
-/// No sonar (the independent loops do not need one).
-struct Silent;
-
-impl orientation::ErrorType for Silent {
-    type Error = orientation::ErrorKind;
-}
-
-impl OrientationSensor for Silent {
-    fn poll(&mut self) -> Result<Option<Ping>, orientation::ErrorKind> {
-        Ok(None)
-    }
-    fn baseline_mm(&self) -> f32 {
-        840.0
     }
 }
 

@@ -5,9 +5,12 @@
 //! identification takes its geometry up. Against scripted encoders, so
 //! that every pose has a closed form.
 
+mod common;
+
 use std::cell::Cell;
 use std::rc::Rc;
 
+use common::Silent;
 use crosstrack_core::cross_coupling::{Compensation, CrossCoupledPi, CrossCouplingConfig};
 use crosstrack_core::dead_reckoning::Pose;
 use crosstrack_core::identifier::AnyIdentifier;
@@ -19,9 +22,9 @@ use crosstrack_core::track_geometry::{EstimatorConfig, Geometry, GeometryEstimat
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::calibration::{self, Boot};
 use crosstrack_executive::{Control, ExecError, Executive, ExecutiveConfig, HeadingSource};
-use crosstrack_hal::calibration::{CalibrationRecord, CalibrationStore, Plausibility, crc32};
+use crosstrack_hal::calibration::{CalibrationStore, Plausibility};
 use crosstrack_hal::flash::Flash as _;
-use crosstrack_hal::orientation::{self, HeadingSample, HeadingSensor, OrientationSensor, Ping};
+use crosstrack_hal::orientation::{self, HeadingSample, HeadingSensor};
 use crosstrack_hal::track_drive::{self, Mode as DriveMode, TrackDrive};
 use crosstrack_sonar::{SonarConfig, TwinSonar};
 use crosstrack_storage::mock::MockFlash;
@@ -61,22 +64,6 @@ impl TrackDrive for Scripted {
     }
     fn stop(&mut self) -> Result<(), track_drive::ErrorKind> {
         Ok(())
-    }
-}
-
-/// No sonar.
-struct Silent;
-
-impl orientation::ErrorType for Silent {
-    type Error = orientation::ErrorKind;
-}
-
-impl OrientationSensor for Silent {
-    fn poll(&mut self) -> Result<Option<Ping>, orientation::ErrorKind> {
-        Ok(None)
-    }
-    fn baseline_mm(&self) -> f32 {
-        840.0
     }
 }
 
@@ -295,33 +282,29 @@ fn booted_from_a_version_2_record_the_odometry_uses_the_stored_geometry() {
     assert!(robot.exec.pose().y_mm > 2.8);
 }
 
-/// `r` as earlier firmware wrote it: version 1, 44 bytes, CRC-32 of the
-/// first 40 (which version 2 shares but for the version).
-fn encode_v1(r: &CalibrationRecord) -> [u8; 48] {
-    let mut out = [0xFF_u8; 48]; // padded to whole 8-byte words
-    out[..40].copy_from_slice(&r.encode()[..40]);
-    out[4..6].copy_from_slice(&1_u16.to_le_bytes());
-    out[6..8].copy_from_slice(&u16::from(r.c_r_std.is_some()).to_le_bytes());
-    let crc = crc32(&out[..40]);
-    out[40..44].copy_from_slice(&crc.to_le_bytes());
-    out
-}
+/// A version 1 record as earlier firmware's encoder wrote it (hal's golden
+/// record: `C_R` 1.003 ± 2.5e-4, the paper's `K` and `τ`, generation 7),
+/// padded to whole 8-byte words.
+const GOLDEN_V1: [u8; 48] = [
+    67, 84, 67, 82, 1, 0, 1, 0, 7, 0, 0, 0, 0, 0, 128, 63, 78, 98, 128, 63, 111, 18, 131, 57, 136,
+    76, 249, 59, 61, 98, 244, 59, 205, 204, 204, 61, 205, 204, 204, 61, 89, 154, 216, 233, 255,
+    255, 255, 255,
+];
 
 #[test]
 fn booted_from_a_version_1_record_the_odometry_keeps_the_configured_gauge() {
-    let record = CalibrationRecord {
-        generation: 3,
-        ..calibration::record(&identified(), &OrientationModel::PAPER, (0.1, 0.1))
-    };
     let mut flash = MockFlash::<1024, 4, 8>::new();
     flash.erase_page(0).unwrap();
-    flash.program(0, &encode_v1(&record)).unwrap();
+    flash.program(0, &GOLDEN_V1).unwrap();
     let boot = calibration::boot(&mut store(flash), &Plausibility::default());
     // Calibrated with the stored C_R, without a gauge.
     let Boot::Calibrated { record: loaded, .. } = boot else {
         panic!("{boot:?}");
     };
-    assert_eq!(loaded.c_r.to_bits(), record.c_r.to_bits());
+    assert_eq!(
+        (loaded.generation, loaded.c_r.to_bits()),
+        (7, 1.003_f32.to_bits())
+    );
     assert_eq!((loaded.gauge_mm, loaded.gauge_std_mm), (None, None));
     assert_eq!(boot.geometry(), None);
 
