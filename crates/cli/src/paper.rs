@@ -80,10 +80,10 @@ pub(crate) fn paper(out: &Path, options: &Options) -> Result<(), Error> {
             .identification_period
             .as_secs_f32(),
     );
-    let cr_band = experiments::cramer_rao_c_r(&base, period);
+    let cr_band = experiments::cramer_rao_c_r(&base, period, experiments::walk(&base));
     let mut longest = base.clone();
     longest.identify.duration_s = EFFICIENCY_S.iter().copied().fold(0.0, f32::max);
-    let cr_efficiency = experiments::cramer_rao_c_r(&longest, period);
+    let cr_efficiency = experiments::cramer_rao_c_r(&longest, period, experiments::walk(&longest));
     step("Table 1: 10 runs of 4 m", 2);
     let table1 = experiments::table1(&base)?;
     step("identifier efficiency over seeds", 2);
@@ -422,9 +422,9 @@ fn report(r: &Results, options: &Options) -> String {
     let _ = writeln!(
         w,
         "\nWith the effective gauge known (χ·b on the encoders' scale, χ·b/(1 − i)); drive gains fitted on an \
-         excitation run. The Cramér–Rao bound counts the sonar's white heading noise only; the \
-         terrain's random load also makes the heading a random walk, which no estimator can average away (the RLS's \
-         reported std includes it: see `docs/reproduction.md`).\n"
+         excitation run. The Cramér–Rao bound counts the sonar's white heading noise and the heading's \
+         random walk from the terrain's random load (1e-8 rad²/s, `[identify] rls_heading_diffusion`; math.md §5a), \
+         which no estimator can average away.\n"
     );
     let _ = writeln!(w, "![efficiency](efficiency.png)\n");
     let _ = writeln!(

@@ -100,7 +100,8 @@ mod tests {
     #[test]
     fn every_broken_invariant_fails_the_soak_with_its_count() {
         assert_eq!(broken(&clean()), None);
-        let cases: [(fn(&mut SoakReport), &str); 3] = [
+        type Break = fn(&mut SoakReport);
+        let cases: [(Break, &str); 3] = [
             (|r| r.non_finite = 2, "2 non-finite signals"),
             (|r| r.over_limit = 1, "1 commands over the limit"),
             (

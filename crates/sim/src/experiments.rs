@@ -54,14 +54,21 @@ pub fn identification(base: &Scenario, identifier: &str) -> Result<Outcome, RunE
 }
 
 /// The Cramér–Rao bound on `std(C_R)` for the identification run of `s`,
-/// one heading every `sample_s` seconds with the sonar's 1-σ heading noise:
-/// `(time s, std)` pairs. The regressor is the exact `∫u dt` of the
-/// commanded profile (math.md §5; not the constant-input approximation).
+/// one heading every `sample_s` seconds: `(time s, std)` pairs.
+///
+/// The heading is `θ_n = θ₀ + B_p·U_n + w_n + v_n` with `v` the sonar's
+/// white noise (its 1-σ heading noise) and `w` the random walk of the slip
+/// the encoders do not see, `walk_rad2_per_s` rad²/s (math.md §5a). The
+/// model is linear Gaussian, so the Kalman filter of `(θ, B_p)` with an
+/// uninformative prior gives the bound exactly (its covariance does not
+/// depend on the data). The regressor is the exact `∫u dt` of the commanded
+/// profile with the gauge the controller uses.
 #[must_use]
-pub fn cramer_rao_c_r(s: &Scenario, sample_s: f64) -> Vec<(f64, f64)> {
+pub fn cramer_rao_c_r(s: &Scenario, sample_s: f64, walk_rad2_per_s: f64) -> Vec<(f64, f64)> {
     let id = &s.identify;
     let (k_r, k_l) = (f64::from(s.plant.k_r), f64::from(s.plant.k_l));
-    let gain = f64::from(s.plant.nominal_radius_mm) * k_r / f64::from(s.plant.gauge_mm);
+    let gauge = f64::from(s.controller_gauge_mm().unwrap_or(s.plant.gauge_mm));
+    let gain = f64::from(s.plant.nominal_radius_mm) * k_r / gauge;
     // u(t) = 2·v(t)·r·K_R/b with v = base + amplitude·sin(2πt/P).
     let w = std::f64::consts::TAU / f64::from(id.period_s);
     let u_integral = |t: f64| {
@@ -69,24 +76,42 @@ pub fn cramer_rao_c_r(s: &Scenario, sample_s: f64) -> Vec<(f64, f64)> {
             * (f64::from(id.base_mm_s) * t
                 + f64::from(id.amplitude_mm_s) * (1.0 - (w * t).cos()) / w)
     };
-    let sigma = f64::from(s.sonar.noise_deg).to_radians();
+    let r = f64::from(s.sonar.noise_deg).to_radians().powi(2);
     let kappa = k_r / k_l;
-    let (mut n, mut s1, mut s2) = (0.0_f64, 0.0_f64, 0.0_f64);
+    // Covariance of (θ, B_p): a prior of 1 rad² and 1 (B_p is ~1e-3 and
+    // known to ~1e-4: the prior's information is 1e-8 of the data's, while
+    // a huge one would cancel catastrophically), then one heading per sample.
+    let (mut p11, mut p12, mut p22) = (1.0_f64, 0.0_f64, 1.0_f64);
     let mut out = Vec::new();
-    let mut t = 0.0;
+    let (mut t, mut last_u, mut n) = (0.0, u_integral(0.0), 0_u32);
     while t <= f64::from(id.duration_s) + 1e-9 {
         let u = u_integral(t);
-        n += 1.0;
-        s1 += u;
-        s2 += u * u;
-        let det = n * s2 - s1 * s1;
-        if n >= 3.0 && det > 0.0 {
+        let du = u - last_u;
+        last_u = u;
+        if n > 0 {
+            // θ ← θ + B_p·ΔU, plus the walk over the sample.
+            p11 += 2.0 * du * p12 + du * du * p22 + walk_rad2_per_s * sample_s;
+            p12 += du * p22;
+        }
+        let s_inn = p11 + r;
+        let (k1, k2) = (p11 / s_inn, p12 / s_inn);
+        (p11, p12, p22) = (p11 - k1 * p11, p12 - k1 * p12, p22 - k2 * p12);
+        n = n.saturating_add(1);
+        if n >= 3 {
             // std(B_p), then dC_R/dB_p = (1 + κ) at C⁰ = 1, B_p ≈ 0.
-            out.push((t, (1.0 + kappa) * sigma * (n / det).sqrt()));
+            out.push((t, (1.0 + kappa) * p22.max(0.0).sqrt()));
         }
         t += sample_s;
     }
     out
+}
+
+/// The heading's random walk the bounds count, rad²/s: the level the plant's
+/// default random load makes at the identification speed (`[identify]
+/// rls_heading_diffusion`, whose default is documented as that level).
+#[must_use]
+pub fn walk(s: &Scenario) -> f64 {
+    f64::from(s.identify.rls_heading_diffusion)
 }
 
 /// Table 1: 10 runs of 4 m with the identified `C_R` (hybrid) and with
@@ -186,7 +211,7 @@ pub fn efficiency_with_progress(
             let spread =
                 (estimates.iter().map(|e| (e.0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
             let reported = estimates.iter().map(|e| e.1).sum::<f64>() / n;
-            let bound = cramer_rao_c_r(&s, f64::from(period))
+            let bound = cramer_rao_c_r(&s, f64::from(period), walk(&s))
                 .last()
                 .map_or(f64::NAN, |p| p.1);
             rows.push(EfficiencyRow {
