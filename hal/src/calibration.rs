@@ -16,7 +16,9 @@
 //!
 //! # For controller code
 //!
-//! On boot, `load`: with a record, start the supervisor fixed on its gains;
+//! On boot, `load`: with a record, start the supervisor fixed on its gains
+//! (and, when it carries an identified gauge, calibrate the odometry with
+//! its `C_R` and gauge: `crosstrack-executive`'s `Boot::geometry`);
 //! without, identify. After a successful identification, `store` once.
 //!
 //! # The record on the medium
