@@ -50,16 +50,17 @@ fn an_unconverged_estimate_is_refused_unless_asked_for() {
     assert!(c.is_some() && m.refused.is_none());
 }
 
-/// The weave's defaults follow the identifier, and the identifiers of
-/// `B_p`, which describe straight driving only, refuse a weave naming the
-/// key.
+/// The weave's defaults follow the identifier, and a scenario giving a
+/// weave to an identifier of `B_p` (which describes straight driving only)
+/// is refused naming the key.
 #[test]
 fn the_weave_belongs_to_the_joint_estimator() {
     assert_eq!(scenario("").weave_mm_s(), Ok(8.0));
     let mrac = Scenario::from_toml("[identify]\nidentifier = \"mrac\"\n").unwrap();
     assert_eq!(mrac.weave_mm_s(), Ok(0.0));
     assert_eq!(mrac.apply_unconverged(), Ok(true));
-    let bad = Scenario::from_toml("[identify]\nidentifier = \"rls\"\nweave_mm_s = 5.0\n").unwrap();
-    let e = bad.weave_mm_s().unwrap_err().to_string();
+    let e = Scenario::from_toml("[identify]\nidentifier = \"rls\"\nweave_mm_s = 5.0\n")
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("identify.weave_mm_s"), "{e}");
 }
