@@ -252,11 +252,13 @@ impl Validity {
         let Some(h) = input.heading else {
             return Ok(Gate::Freeze(Freeze::NoMeasurement));
         };
-        let plausible = h.rad.is_finite()
-            && libm::fabsf(h.rad) <= self.max_heading_rad
-            && h.std_rad.is_finite()
+        // Comparisons first: each is false for NaN, and with the limits
+        // finite (a validated configuration) they imply finiteness too.
+        let plausible = libm::fabsf(h.rad) <= self.max_heading_rad
             && h.std_rad > 0.0
-            && h.std_rad <= self.max_heading_std_rad;
+            && h.std_rad <= self.max_heading_std_rad
+            && h.rad.is_finite()
+            && h.std_rad.is_finite();
         if !plausible {
             return Ok(Gate::Freeze(Freeze::InvalidMeasurement));
         }
