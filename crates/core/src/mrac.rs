@@ -195,6 +195,26 @@ pub struct MracState {
 pub struct Mrac {
     config: MracConfig,
     s: MracState,
+    /// `normalisation_time` and `batch` in seconds, converted once.
+    normalisation_s: f32,
+    batch_s: f32,
+    /// The last step's span and its `α = 1 − exp(−t/T_n)` (the span is
+    /// usually one identification period, so `α` is usually the last one).
+    alpha: Memo,
+}
+
+/// A span `t` (s, by its bits) and the `α` computed for it. Two memos are
+/// always equal: what they remember is a function of the configuration.
+#[derive(Debug, Clone, Copy)]
+struct Memo {
+    t_bits: u32,
+    alpha: f32,
+}
+
+impl PartialEq for Memo {
+    fn eq(&self, _: &Self) -> bool {
+        true
+    }
 }
 
 impl Mrac {
@@ -207,7 +227,25 @@ impl Mrac {
         Ok(Self {
             config,
             s: Self::initial_state(&config),
+            normalisation_s: config.normalisation_time.as_secs_f32(),
+            batch_s: config.batch.as_secs_f32(),
+            // No span has these bits (a NaN): the first step computes α.
+            alpha: Memo {
+                t_bits: f32::NAN.to_bits(),
+                alpha: 0.0,
+            },
         })
+    }
+
+    /// `α = 1 − exp(−t/T_n)` for a span of `t` seconds (`t > 0`).
+    fn alpha_for(&mut self, t: f32) -> f32 {
+        if t.to_bits() != self.alpha.t_bits {
+            self.alpha = Memo {
+                t_bits: t.to_bits(),
+                alpha: -libm::expm1f(-t / self.normalisation_s),
+            };
+        }
+        self.alpha.alpha
     }
 
     /// An identifier resumed from a saved state.
@@ -227,7 +265,10 @@ impl Mrac {
         if !finite || config.bounds.project(state.b_s).1 || state.u2_mean < 0.0 {
             return Err(Error::InvalidParameter("state"));
         }
-        Ok(Self { config, s: state })
+        Ok(Self {
+            s: state,
+            ..Self::new(config)?
+        })
     }
 
     fn initial_state(config: &MracConfig) -> MracState {
@@ -319,8 +360,7 @@ impl Identifier for Mrac {
                     let t = span.as_secs_f32();
                     let u = (s.pending_u_rad + input.u_rad_s * dt_s) / t;
                     let k1 = if adapt {
-                        let alpha =
-                            -libm::expm1f(-t / self.config.normalisation_time.as_secs_f32());
+                        let alpha = self.alpha_for(t);
                         s.u2_mean = if s.u2_mean > 0.0 {
                             s.u2_mean + alpha * (u * u - s.u2_mean)
                         } else {
@@ -341,7 +381,7 @@ impl Identifier for Mrac {
                         s.updates = s.updates.saturating_add(1);
                         s.adapted_for = s.adapted_for.saturating_add(span);
                         if s.adapted_for > self.config.burn_in {
-                            s.average.add(s.b_s, t, self.config.batch.as_secs_f32());
+                            s.average.add(s.b_s, t, self.batch_s);
                         }
                         Status::Adapted
                     } else {
@@ -503,8 +543,7 @@ pub fn propagate(k: f32, k1: f32, u: f32, g: f32, e0: f32, b0: f32, t: f32) -> (
     // Horner for e^N − I = N·(I + N/2·(I + N/3·(… (I + N/8)))).
     let mut px = M2::IDENTITY;
     let mut p = (0.0, 0.0);
-    for i in (2..=8_u8).rev() {
-        let inv = 1.0 / f32::from(i);
+    for inv in INV_8_TO_2 {
         let xp = x.mul(&px);
         let xv = x.apply(p);
         px = M2 {
@@ -533,6 +572,18 @@ pub fn propagate(k: f32, k1: f32, u: f32, g: f32, e0: f32, b0: f32, t: f32) -> (
     let dz = f.apply((e0, b0));
     (e0 + dz.0 + fv.0, b0 + dz.1 + fv.1)
 }
+
+/// `1/i` for `i = 8, 7, …, 2`, the Horner factors (the same divisions,
+/// done once at compile time).
+const INV_8_TO_2: [f32; 7] = [
+    1.0 / 8.0,
+    1.0 / 7.0,
+    1.0 / 6.0,
+    1.0 / 5.0,
+    1.0 / 4.0,
+    1.0 / 3.0,
+    1.0 / 2.0,
+];
 
 /// A 2×2 matrix `[[a, b], [c, d]]`; plain fields keep the hot loop free of
 /// bounds checks.
