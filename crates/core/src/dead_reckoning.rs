@@ -153,9 +153,12 @@ fn arc_step(theta: f32, theta_lo: f32, distance: Tracks<f32>, gauge_mm: f32) -> 
     let half = 0.5 * dtheta;
     let chord = d * sinc(half);
     let mid = theta + (theta_lo + half);
+    // One argument reduction for both: libm's `sincosf` evaluates the same
+    // kernels as its `sinf` and `cosf`, so the bits are theirs (tested).
+    let (sin, cos) = libm::sincosf(mid);
     Pose {
-        x_mm: chord * libm::cosf(mid),
-        y_mm: chord * libm::sinf(mid),
+        x_mm: chord * cos,
+        y_mm: chord * sin,
         theta_rad: dtheta,
     }
 }
@@ -299,6 +302,24 @@ mod tests {
 
     fn odo() -> DeadReckoning {
         DeadReckoning::new(600.0, Pose::default()).unwrap()
+    }
+
+    /// `sincosf` is bit for bit `(sinf, cosf)`: every float of
+    /// `[−8π, 8π]` at a stride of 61 (about 400 000 values, every
+    /// branch of the argument reduction up to its large-argument path),
+    /// and the large-argument path at a sample up to 1e6 rad.
+    #[test]
+    #[cfg_attr(miri, ignore = "heavy under Miri: 500 000 trigonometric evaluations")]
+    fn sincos_is_sin_and_cos() {
+        let limit = (8.0 * PI).to_bits();
+        let small = (0..limit).step_by(61).flat_map(|b| [b, b | 0x8000_0000]);
+        let large = (limit..1e6_f32.to_bits()).step_by(24_571);
+        for bits in small.chain(large) {
+            let x = f32::from_bits(bits);
+            let (s, c) = libm::sincosf(x);
+            assert_eq!(s.to_bits(), libm::sinf(x).to_bits(), "sin {x}");
+            assert_eq!(c.to_bits(), libm::cosf(x).to_bits(), "cos {x}");
+        }
     }
 
     #[test]
