@@ -499,7 +499,11 @@ impl CrossCoupledPi {
     }
     /// The PI law on checked inputs, with the cached `dt`, limited
     /// reference and weights; the commands are limited if `limit_commands`.
-    #[inline(always)]
+    // Inlined into both callers where code size is cheap; one out-of-line
+    // copy on bare-metal targets, whose budget is flash (the same
+    // arithmetic either way).
+    #[cfg_attr(not(target_os = "none"), inline)]
+    #[cfg_attr(target_os = "none", inline(never))]
     fn correct(&mut self, measured: Tracks<f32>, limit_commands: bool) -> CouplingStep {
         self.last_measured = measured;
         let dt_s = self.dt_s;

@@ -289,6 +289,7 @@ impl<I: Identifier> Supervisor<I> {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] if the configuration or model is invalid.
+    #[inline]
     pub fn identifying(
         config: SupervisorConfig,
         model: OrientationModel,

@@ -975,8 +975,7 @@ impl TwinSonar {
         let turn = m.turn(motion, tau);
         let travel_mm = motion.speed_mm_s * tau;
         let (f, r) = order(track.range_mm);
-        let mut phi = m.phi(f, r);
-        let mut slope = m.slope(f, r);
+        let (mut phi, mut slope) = m.phi_and_slope(f, r);
         let mut old_mm = track.range_mm;
         for _ in 0..2 {
             let sc = SinCos::of_slope(slope);
@@ -985,8 +984,7 @@ impl TwinSonar {
             };
             old_mm = p;
             let (f, r) = order(old_mm);
-            phi = m.phi(f, r);
-            slope = m.slope(f, r);
+            (phi, slope) = m.phi_and_slope(f, r);
         }
         let (f, r) = order(old_mm);
         let theta = s * phi;

@@ -408,7 +408,28 @@ impl Mounting {
 
     /// `φ` (rad, toward the wall) from two simultaneous beam ranges (mm).
     pub(crate) fn phi(&self, front_mm: f32, rear_mm: f32) -> f32 {
-        libm::atan2f(rear_mm - front_mm, self.baseline_mm)
+        self.phi_and_slope(front_mm, rear_mm).0
+    }
+
+    /// `φ` (rad) and `tan φ` (dimensionless) from two simultaneous beam
+    /// ranges (mm): `atan2(r_R − r_F, L)` as `atan(t)` of the slope
+    /// `t = (r_R − r_F)/L` the estimator needs anyway. For the positive
+    /// baseline that is what `libm::atan2f` computes, bit for bit (the
+    /// tests compare them): `atanf(|y/x|)` with the sign of `y`, and
+    /// `±π/2` where `|y|` exceeds `x ≠ 1` by 26 binary orders (mirrored
+    /// here).
+    pub(crate) fn phi_and_slope(&self, front_mm: f32, rear_mm: f32) -> (f32, f32) {
+        let y = rear_mm - front_mm;
+        let slope = y / self.baseline_mm;
+        let (ix, iy) = (self.baseline_mm.to_bits(), y.to_bits() & 0x7fff_ffff);
+        // `atan2f` takes `atanf(y)` for `x = 1` before its `±π/2` branch.
+        let beyond = ix != 0x3f80_0000 && (ix.wrapping_add(26 << 23) < iy || iy == 0x7f80_0000);
+        let phi = if beyond {
+            libm::copysignf(core::f32::consts::FRAC_PI_2, y)
+        } else {
+            libm::atanf(slope)
+        };
+        (phi, slope)
     }
 
     /// `tan φ = (r_R − r_F)/L` (dimensionless) from two simultaneous beam
@@ -599,6 +620,50 @@ mod tests {
         let h1 = h0 - motion.speed_mm_s * dt_s * sinc * libm::sinf(phi0 + half);
         let (s1, c1) = libm::sincosf(phi0 + dphi);
         (h1 - x_i * s1) / c1 - m.lateral_offset_mm
+    }
+
+    /// `φ` from the slope is `libm::atan2f(r_R − r_F, L)` bit for bit:
+    /// ranges over the sonars' span and far beyond, baselines from 1 mm to
+    /// 10 m (and exactly 1, `atan2f`'s own shortcut), equal ranges, and
+    /// differences 2²⁵ and more times the baseline.
+    #[test]
+    #[cfg_attr(miri, ignore = "heavy under Miri: 400 000 arctangents")]
+    fn phi_from_the_slope_is_atan2() {
+        let mut x = 0x853c_49e6_748f_ea9b_u64;
+        let mut draw = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            #[allow(clippy::cast_precision_loss)]
+            let unit = (x >> 40) as f32 / 16_777_216.0;
+            unit
+        };
+        for n in 0..400_000_u32 {
+            let baseline_mm = match n % 5 {
+                0 => 1.0,
+                1 => 840.0,
+                _ => 1.0 + 1e4 * draw(),
+            };
+            let m = Mounting {
+                baseline_mm,
+                ..Mounting::PAPER
+            };
+            let (front, rear) = match n % 7 {
+                0 => (5_000.0 * draw(), 5_000.0 * draw()),
+                1 => (700.0, 700.0),
+                2 => (0.0, 1e9 * baseline_mm * (1.0 + draw())),
+                3 => (1e12 * draw(), 0.0),
+                _ => (450.0 + 1_550.0 * draw(), 450.0 + 1_550.0 * draw()),
+            };
+            let (phi, slope) = m.phi_and_slope(front, rear);
+            let reference = libm::atan2f(rear - front, baseline_mm);
+            assert_eq!(
+                phi.to_bits(),
+                reference.to_bits(),
+                "{front} {rear} {baseline_mm}"
+            );
+            assert_eq!(slope.to_bits(), m.slope(front, rear).to_bits());
+        }
     }
 
     #[test]
