@@ -975,18 +975,21 @@ impl TwinSonar {
         let turn = m.turn(motion, tau);
         let travel_mm = motion.speed_mm_s * tau;
         let (f, r) = order(track.range_mm);
-        let (mut phi, mut slope) = m.phi_and_slope(f, r);
+        let mut slope = m.slope(f, r);
         let mut old_mm = track.range_mm;
         for _ in 0..2 {
             let sc = SinCos::of_slope(slope);
-            let Some(p) = m.propagate_to(x_old, track.range_mm, phi, sc, &turn, travel_mm) else {
+            let Some(p) = m.propagate_pair(x_old, track.range_mm, slope, sc, &turn, travel_mm)
+            else {
                 return self.implausible_pair();
             };
             old_mm = p;
             let (f, r) = order(old_mm);
-            (phi, slope) = m.phi_and_slope(f, r);
+            slope = m.slope(f, r);
         }
         let (f, r) = order(old_mm);
+        // The angle itself only for the final pair.
+        let phi = m.phi(f, r);
         let theta = s * phi;
         let sc = SinCos::of_slope(slope);
         let mean = 0.5 * (f + r);

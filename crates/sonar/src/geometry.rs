@@ -471,6 +471,33 @@ impl Mounting {
         self.carry(x_i, range_mm, phi0, phi1, turn, travel_mm)
     }
 
+    /// [`Mounting::propagate_to`] for a pair's angle given by its slope
+    /// `tan φ₁` (dimensionless): the same result, without the arctangent
+    /// where the slope alone settles the range check (`|tan φ₁| ≤ 5`, so
+    /// `|φ₁| ≤ 1.3734`, and a turn of at most 0.02 rad keep both ends
+    /// within ±1.4 rad).
+    pub(crate) fn propagate_pair(
+        &self,
+        x_i: f32,
+        range_mm: f32,
+        slope: f32,
+        phi1: SinCos,
+        turn: &Turn,
+        travel_mm: f32,
+    ) -> Option<f32> {
+        let settled = libm::fabsf(slope) <= 5.0 && libm::fabsf(turn.rad) <= 0.02;
+        if !settled {
+            // `atanf` is `phi_and_slope`'s angle wherever the check can
+            // pass (its `±π/2` branch is far beyond ±1.4 rad).
+            let phi1_rad = libm::atanf(slope);
+            if !(propagates(phi1_rad - turn.rad) && propagates(phi1_rad)) {
+                return None;
+            }
+        }
+        let phi0 = phi1.turned(&turn.reversed());
+        self.carry(x_i, range_mm, phi0, phi1, turn, travel_mm)
+    }
+
     /// (B5) between `φ₀` and `φ₁ = φ₀ + δ`, both given by their sines and
     /// cosines. The body's distance changes by
     /// `−v·τ·sinc(δ/2)·sin(φ₀ + δ/2) = −v·τ·(sin φ₀·(sin δ/δ) + cos φ₀·(1 − cos δ)/δ)`
