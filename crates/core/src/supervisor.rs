@@ -389,10 +389,12 @@ impl<I: Identifier> Supervisor<I> {
     /// On error nothing changes; the caller holds its last command (or
     /// stops, see `command_limits`).
     pub fn step(&mut self, input: &SupervisorInput) -> Result<SupervisorStep> {
-        if self.mode == Mode::Fixed {
+        // Bare-metal builds keep one function for every mode (flash is
+        // their budget); hosted builds take the short one in Fixed.
+        if cfg!(not(target_os = "none")) && self.mode == Mode::Fixed {
             self.step_fixed(input)
         } else {
-            self.step_identifying(input)
+            self.step_any(input)
         }
     }
 
@@ -450,12 +452,24 @@ impl<I: Identifier> Supervisor<I> {
         })
     }
 
-    /// A step while identifying, converged or degraded (the coupling out of
-    /// line: in the firmware's flash, one shortcut copy is enough).
+    /// A step in any mode (the coupling out of line: one shortcut copy is
+    /// enough); in Fixed, as [`Supervisor::step_fixed`].
     #[inline(never)]
-    fn step_identifying(&mut self, input: &SupervisorInput) -> Result<SupervisorStep> {
+    fn step_any(&mut self, input: &SupervisorInput) -> Result<SupervisorStep> {
         let (measured_dt, dt, coupling) = self.control(input, false)?;
         let dt_clamped = measured_dt > dt;
+        if self.mode == Mode::Fixed {
+            self.last_step = Some(input.now);
+            self.last_reference = Some(coupling.reference_mm_s);
+            return Ok(SupervisorStep {
+                coupling,
+                mode: Mode::Fixed,
+                dt,
+                dt_clamped,
+                identification: None,
+                event: None,
+            });
+        }
 
         // The reference of the previous step was in force during the elapsed
         // time, and the measured speeds are its averages over it.

@@ -90,14 +90,10 @@ impl Duration {
     #[must_use]
     #[allow(clippy::cast_precision_loss)]
     pub fn as_secs_f32(self) -> f32 {
-        // Below a second the whole part is 0 and `0.0 + f` is `f`: the
-        // control periods take one conversion and one multiplication.
-        if let Ok(us) = u32::try_from(self.micros)
-            && us < 1_000_000
-        {
-            return us as f32 * 1e-6;
-        }
         let (whole, frac) = match u32::try_from(self.micros) {
+            // Below a second the whole part is 0 and `0.0 + f` is `f`: the
+            // control periods take one conversion and one multiplication.
+            Ok(us) if us < 1_000_000 => return us as f32 * 1e-6,
             // Below 2³² µs (71 minutes) the hardware divider does it.
             Ok(us) => ((us / 1_000_000) as f32, us % 1_000_000),
             Err(_) => {
