@@ -413,34 +413,6 @@ mod tests {
                 })
             }
 
-            /// An identifier resumed from a saved state.
-            ///
-            /// # Errors
-            /// [`Error::InvalidParameter`] if the configuration is invalid, or
-            /// (`state`) if the state is not finite or its covariance is not
-            /// positive definite.
-            pub(super) fn restore(config: RlsConfig, state: RlsState) -> Result<Self> {
-                let mut r = Self::new(config)?;
-                let [p11, p12, p22] = state.covariance;
-                let ok = state.theta_rad.is_finite()
-                    && state.b_p.is_finite()
-                    && [p11, p12, p22].iter().all(|x| x.is_finite())
-                    && p11 > 0.0
-                    && p22 > 0.0
-                    && p12 * p12 < p11 * p22;
-                if !ok {
-                    return Err(Error::InvalidParameter("state"));
-                }
-                r.theta = state.theta_rad;
-                r.b = state.b_p;
-                r.p = Matrix2::new(p11, p12, p12, p22);
-                r.anchored = state.anchored;
-                r.since_heading = state.since_heading;
-                r.updates = state.updates;
-                r.status = state.status;
-                Ok(r)
-            }
-
             /// The state, for saving.
             #[must_use]
             pub(super) fn state(&self) -> RlsState {
