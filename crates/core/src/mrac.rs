@@ -198,23 +198,6 @@ pub struct Mrac {
     /// `normalisation_time` and `batch` in seconds, converted once.
     normalisation_s: f32,
     batch_s: f32,
-    /// The last step's span and its `α = 1 − exp(−t/T_n)` (the span is
-    /// usually one identification period, so `α` is usually the last one).
-    alpha: Memo,
-}
-
-/// A span `t` (s, by its bits) and the `α` computed for it. Two memos are
-/// always equal: what they remember is a function of the configuration.
-#[derive(Debug, Clone, Copy)]
-struct Memo {
-    t_bits: u32,
-    alpha: f32,
-}
-
-impl PartialEq for Memo {
-    fn eq(&self, _: &Self) -> bool {
-        true
-    }
 }
 
 impl Mrac {
@@ -229,23 +212,7 @@ impl Mrac {
             s: Self::initial_state(&config),
             normalisation_s: config.normalisation_time.as_secs_f32(),
             batch_s: config.batch.as_secs_f32(),
-            // No span has these bits (a NaN): the first step computes α.
-            alpha: Memo {
-                t_bits: f32::NAN.to_bits(),
-                alpha: 0.0,
-            },
         })
-    }
-
-    /// `α = 1 − exp(−t/T_n)` for a span of `t` seconds (`t > 0`).
-    fn alpha_for(&mut self, t: f32) -> f32 {
-        if t.to_bits() != self.alpha.t_bits {
-            self.alpha = Memo {
-                t_bits: t.to_bits(),
-                alpha: -libm::expm1f(-t / self.normalisation_s),
-            };
-        }
-        self.alpha.alpha
     }
 
     /// An identifier resumed from a saved state.
@@ -360,7 +327,7 @@ impl Identifier for Mrac {
                     let t = span.as_secs_f32();
                     let u = (s.pending_u_rad + input.u_rad_s * dt_s) / t;
                     let k1 = if adapt {
-                        let alpha = self.alpha_for(t);
+                        let alpha = -libm::expm1f(-t / self.normalisation_s);
                         s.u2_mean = if s.u2_mean > 0.0 {
                             s.u2_mean + alpha * (u * u - s.u2_mean)
                         } else {
