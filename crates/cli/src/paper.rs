@@ -83,6 +83,13 @@ pub(crate) fn paper(out: &Path, options: &Options) -> Result<(), Error> {
     let cr_band = experiments::cramer_rao_c_r(&base, period, experiments::walk(&base));
     let mut longest = base.clone();
     longest.identify.duration_s = EFFICIENCY_S.iter().copied().fold(0.0, f32::max);
+    // The efficiency study hands the identifiers the effective gauge: its
+    // bound uses it too.
+    longest.controller.gauge_mm = Some(
+        base.plant_config()
+            .map_err(Error::input)?
+            .encoder_gauge_mm(),
+    );
     let cr_efficiency = experiments::cramer_rao_c_r(&longest, period, experiments::walk(&longest));
     step("Table 1: 10 runs of 4 m", 2);
     let table1 = experiments::table1(&base)?;

@@ -195,6 +195,9 @@ pub struct MracState {
 pub struct Mrac {
     config: MracConfig,
     s: MracState,
+    /// `normalisation_time` and `batch` in seconds, converted once.
+    normalisation_s: f32,
+    batch_s: f32,
 }
 
 impl Mrac {
@@ -207,6 +210,8 @@ impl Mrac {
         Ok(Self {
             config,
             s: Self::initial_state(&config),
+            normalisation_s: config.normalisation_time.as_secs_f32(),
+            batch_s: config.batch.as_secs_f32(),
         })
     }
 
@@ -227,7 +232,10 @@ impl Mrac {
         if !finite || config.bounds.project(state.b_s).1 || state.u2_mean < 0.0 {
             return Err(Error::InvalidParameter("state"));
         }
-        Ok(Self { config, s: state })
+        Ok(Self {
+            s: state,
+            ..Self::new(config)?
+        })
     }
 
     fn initial_state(config: &MracConfig) -> MracState {
@@ -319,8 +327,7 @@ impl Identifier for Mrac {
                     let t = span.as_secs_f32();
                     let u = (s.pending_u_rad + input.u_rad_s * dt_s) / t;
                     let k1 = if adapt {
-                        let alpha =
-                            -libm::expm1f(-t / self.config.normalisation_time.as_secs_f32());
+                        let alpha = -libm::expm1f(-t / self.normalisation_s);
                         s.u2_mean = if s.u2_mean > 0.0 {
                             s.u2_mean + alpha * (u * u - s.u2_mean)
                         } else {
@@ -341,7 +348,7 @@ impl Identifier for Mrac {
                         s.updates = s.updates.saturating_add(1);
                         s.adapted_for = s.adapted_for.saturating_add(span);
                         if s.adapted_for > self.config.burn_in {
-                            s.average.add(s.b_s, t, self.config.batch.as_secs_f32());
+                            s.average.add(s.b_s, t, self.batch_s);
                         }
                         Status::Adapted
                     } else {
@@ -503,8 +510,7 @@ pub fn propagate(k: f32, k1: f32, u: f32, g: f32, e0: f32, b0: f32, t: f32) -> (
     // Horner for e^N − I = N·(I + N/2·(I + N/3·(… (I + N/8)))).
     let mut px = M2::IDENTITY;
     let mut p = (0.0, 0.0);
-    for i in (2..=8_u8).rev() {
-        let inv = 1.0 / f32::from(i);
+    for inv in INV_8_TO_2 {
         let xp = x.mul(&px);
         let xv = x.apply(p);
         px = M2 {
@@ -533,6 +539,18 @@ pub fn propagate(k: f32, k1: f32, u: f32, g: f32, e0: f32, b0: f32, t: f32) -> (
     let dz = f.apply((e0, b0));
     (e0 + dz.0 + fv.0, b0 + dz.1 + fv.1)
 }
+
+/// `1/i` for `i = 8, 7, …, 2`, the Horner factors (the same divisions,
+/// done once at compile time).
+const INV_8_TO_2: [f32; 7] = [
+    1.0 / 8.0,
+    1.0 / 7.0,
+    1.0 / 6.0,
+    1.0 / 5.0,
+    1.0 / 4.0,
+    1.0 / 3.0,
+    1.0 / 2.0,
+];
 
 /// A 2×2 matrix `[[a, b], [c, d]]`; plain fields keep the hot loop free of
 /// bounds checks.
