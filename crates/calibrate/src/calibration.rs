@@ -234,7 +234,10 @@ pub fn calibrate_prepared(
         )));
     }
     let set = fit_set(runs, robot, &config.closure, None, None)?;
-    let (a, c): (Vec<f64>, Vec<f64>) = runs.iter().filter_map(|r| summed(r, robot)).unzip();
+    let (a, c): (Vec<f64>, Vec<f64>) = runs
+        .iter()
+        .filter_map(|r| crate::closure::summed_regressors(r, robot))
+        .unzip();
     observable(&set, robot, &a, &c)?;
     if 2 * set.rejected_closures > usable {
         return Err(Error::Disagree(format!(
@@ -290,17 +293,6 @@ pub fn calibrate_prepared(
             uncalibrated: u,
         }),
     })
-}
-
-fn summed(run: &PreparedRun, robot: &Robot) -> Option<(f64, f64)> {
-    let first = run.steps.iter().position(|s| s.heading_rad.is_some())?;
-    let last = run.steps.iter().rposition(|s| s.heading_rad.is_some())?;
-    let (mut a, mut c) = (0.0, 0.0);
-    for s in run.steps.get(first + 1..=last)? {
-        a += (s.d_mm[1] - s.d_mm[0]) / robot.gauge_mm;
-        c += (s.d_mm[1] + s.d_mm[0]) / robot.gauge_mm;
-    }
-    Some((a, c))
 }
 
 /// Delete-one-run jackknife standard deviations of `C_R` and the gauge.

@@ -177,7 +177,9 @@ struct Closure {
     positioned: bool,
 }
 
-fn closure(run: &PreparedRun, robot: &Robot) -> Option<Closure> {
+/// The regressors `(A, C)` summed between a run's first and last heading:
+/// the part of its heading closure the encoders explain.
+pub(crate) fn summed_regressors(run: &PreparedRun, robot: &Robot) -> Option<(f64, f64)> {
     let first = run.steps.iter().position(|s| s.heading_rad.is_some())?;
     let last = run.steps.iter().rposition(|s| s.heading_rad.is_some())?;
     if last <= first {
@@ -189,6 +191,13 @@ fn closure(run: &PreparedRun, robot: &Robot) -> Option<Closure> {
         a += (dr - dl) / robot.gauge_mm;
         c += (dr + dl) / robot.gauge_mm;
     }
+    Some((a, c))
+}
+
+fn closure(run: &PreparedRun, robot: &Robot) -> Option<Closure> {
+    let (a, c) = summed_regressors(run, robot)?;
+    let first = run.steps.iter().position(|s| s.heading_rad.is_some())?;
+    let last = run.steps.iter().rposition(|s| s.heading_rad.is_some())?;
     let dtheta = run.steps.get(last)?.heading_rad? - run.steps.get(first)?.heading_rad?;
     let start_pose = run
         .steps

@@ -679,6 +679,39 @@ fn c_r_used(scenario: &Scenario, memory: &Memory, now: Instant) -> Result<f64, S
     })
 }
 
+/// The odometry geometry a hybrid straight run boots with: the stored
+/// calibration's, when it has a gauge (the joint identifier's); `None`
+/// keeps the nominal odometry.
+fn boot_geometry(
+    scenario: &Scenario,
+    memory: &Memory,
+    now: Instant,
+) -> Result<Option<crosstrack_core::track_geometry::Geometry>, ScenarioError> {
+    Ok(match (scenario.drive_mode()?, scenario.drive.c_r) {
+        (DriveMode::Hybrid, None) => memory.boot(now).geometry(),
+        _ => None,
+    })
+}
+
+/// A straight run's executive, its odometry calibrated when the robot's
+/// memory holds a geometry.
+fn drive_executive<'a, S: Stack>(
+    s: &Scenario,
+    know: &Knowledge,
+    stack: &'a S,
+    memory: &Memory,
+    now: Instant,
+    seed: u64,
+) -> Result<StackExecutive<'a, S>, RunError> {
+    let c_r = c_r_used(s, memory, now)?;
+    let mut exec = executive(s, know, stack, drive_control(s, know, c_r)?, seed)?;
+    if let Some(g) = boot_geometry(s, memory, now)? {
+        exec.set_odometry_geometry(g)
+            .map_err(|e| RunError::Executive(format!("stored geometry: {e:?}")))?;
+    }
+    Ok(exec)
+}
+
 /// `metrics.json`, from the phases' results.
 fn metrics(
     scenario: &Scenario,
@@ -951,8 +984,7 @@ pub(crate) fn drive_phase<S: Stack>(
     trace: &mut impl Extend<TraceRow>,
 ) -> Result<(RunMetrics, FaultMetrics), RunError> {
     let seed = run_seed(s.seed, run);
-    let c_r = c_r_used(s, memory, stack.truth()?.at)?;
-    let mut exec = executive(s, know, stack, drive_control(s, know, c_r)?, seed)?;
+    let mut exec = drive_executive(s, know, stack, memory, stack.truth()?.at, seed)?;
     let mut clock = Clock::start(s, seed, stack.truth()?.at)?;
     // A brown-out in the first run, if the scenario has one.
     let mut power_cut = if run == 0 {
@@ -982,9 +1014,7 @@ pub(crate) fn drive_phase<S: Stack>(
             stack.brown_out()?;
             let back = clock.now.saturating_add(REBOOT);
             stack.advance_to(back)?;
-            let c_r = c_r_used(s, memory, back)?;
-            let control = drive_control(s, know, c_r)?;
-            exec = executive(s, know, stack, control, seed.wrapping_add(7))?;
+            exec = drive_executive(s, know, stack, memory, back, seed.wrapping_add(7))?;
             clock = Clock::start(s, seed.wrapping_add(7), stack.truth()?.at)?;
             continue;
         }

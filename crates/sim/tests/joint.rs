@@ -64,3 +64,51 @@ fn the_weave_belongs_to_the_joint_estimator() {
         .to_string();
     assert!(e.contains("identify.weave_mm_s"), "{e}");
 }
+
+/// After a joint identification the straight runs' odometry uses the
+/// stored geometry: on a 2 m run its heading follows the robot's (which the
+/// identified `C_R` keeps straight) to within what the identification's
+/// uncertainty and the heading's random walk allow (3σ of both), where the
+/// nominal odometry of the paper's identifiers reads the unequal wheels as
+/// a turn of about `(C_R − 1)·d/b`.
+#[test]
+fn the_stored_geometry_calibrates_the_runs_odometry() {
+    use crosstrack_sim::metrics::Phase;
+    use crosstrack_sim::runner::run;
+    let d_mm = 2000.0;
+    let end_error = |identifier: &str| {
+        let s = Scenario::from_toml(&format!(
+            "seed = 5\n[identify]\nidentifier = \"{identifier}\"\nrequired = false\n\
+             [drive]\nruns = 1\ndistance_mm = {d_mm}\n"
+        ))
+        .unwrap();
+        let out = run(&s).unwrap();
+        let last = out
+            .trace
+            .iter()
+            .filter(|r| r.phase == Phase::Drive)
+            .last()
+            .unwrap()
+            .clone();
+        let error = f64::from(last.odo_heading_deg - last.heading_deg).to_radians();
+        (error, out.metrics)
+    };
+    let nominal_reading = -0.003 * d_mm / 600.0;
+    let ((joint, m), (mrac, _)) = (end_error("joint"), end_error("mrac"));
+    assert!(
+        (mrac / nominal_reading - 1.0).abs() < 0.3,
+        "nominal odometry: {mrac} rad vs {nominal_reading}"
+    );
+    // The identification's C_R error over the run, and the plant's heading
+    // walk (about 5.5e-10 rad²/mm on concrete, docs/reproduction.md).
+    let from_c_r = m.c_r_identified_std.unwrap() * d_mm / m.gauge_identified_mm.unwrap();
+    let allowed = 3.0 * from_c_r.hypot((5.5e-10 * d_mm).sqrt());
+    assert!(
+        joint.abs() < allowed,
+        "calibrated {joint} vs allowed {allowed}"
+    );
+    assert!(
+        joint.abs() < 0.5 * mrac.abs(),
+        "calibrated {joint} vs nominal {mrac}"
+    );
+}
