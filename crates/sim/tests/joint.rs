@@ -83,13 +83,7 @@ fn the_stored_geometry_calibrates_the_runs_odometry() {
         ))
         .unwrap();
         let out = run(&s).unwrap();
-        let last = out
-            .trace
-            .iter()
-            .filter(|r| r.phase == Phase::Drive)
-            .last()
-            .unwrap()
-            .clone();
+        let last = *out.trace.iter().rfind(|r| r.phase == Phase::Drive).unwrap();
         let error = f64::from(last.odo_heading_deg - last.heading_deg).to_radians();
         (error, out.metrics)
     };
