@@ -60,10 +60,15 @@
 //! in it.
 //!
 //! Which headings are fed is the caller's choice, and the same filter
-//! serves both uses: online, every heading the sensor gives (every sonar
-//! pair); offline from a log, a heading at the start and at the end of each
-//! run (a *closure*: the whole run's accumulated drift in one
-//! observation), [`GeometryEstimator::reanchor`] between runs.
+//! serves both uses: online, every independent heading the sensor gives
+//! (every disjoint sonar pair: the supervisor's `heading_interval`);
+//! offline from a log, a heading at the start and at the end of each run
+//! (a *closure*: the whole run's accumulated drift in one observation),
+//! [`GeometryEstimator::reanchor`] between runs.
+//!
+//! The heading's random walk is learnt, not configured: one filter per
+//! level of [`WALK_GRID_PER_MM`], mixed by the likelihood of the headings
+//! ([`GeometryEstimate::walk_per_mm`] reports the level the data support).
 //!
 //! # Robustness
 //!
