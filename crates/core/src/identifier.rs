@@ -325,6 +325,10 @@ impl Default for Bounds {
 
 /// Either identifier, chosen at run time (a scenario file, a firmware
 /// setting) without making the supervisor generic over the choice.
+// The joint estimator's filters (one per walk level) make its variant the
+// largest, about 400 bytes: without an allocator there is nothing to box it
+// in, and a supervisor holds exactly one identifier.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyIdentifier {
     /// The paper's MRAC parallel identifier.

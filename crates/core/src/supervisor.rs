@@ -19,7 +19,7 @@
 //! |---|---|---|---|
 //! | start | no stored calibration ([`Supervisor::identifying`]) | Identifying | — |
 //! | start | a stored calibration ([`Supervisor::fixed`]) | Fixed | — |
-//! | Identifying | identified for at least `min_identification`, the estimate has a spread, `std(C_R) ≤ c_r_tolerance` (and, for an identifier of the gauge, `std(gauge) ≤ gauge_rel_tolerance·gauge`), `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
+//! | Identifying | identified for at least `min_identification`, the estimate has a spread, meets the [`Convergence`] rule (an absolute `std(C_R) ≤ c_r_tolerance`, or settled relative to its own uncertainty), `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
 //! | Identifying | no usable heading for `degrade_after` | Degraded(NoOrientationData) | [`Event::Degraded`] |
 //! | Identifying | identifying for longer than `max_identification` | Degraded(NotConverged) | [`Event::Degraded`] |
 //! | Degraded(NoOrientationData) | a usable heading arrives | Identifying (the identifier re-anchors; its estimate is kept) | [`Event::Resumed`] |
@@ -101,10 +101,13 @@ pub struct SupervisorConfig {
     pub min_identification: Duration,
     /// Longest identification before it is declared not converged (`None`: no limit).
     pub max_identification: Option<Duration>,
-    /// Convergence: the identifier's own `std(C_R)` at most this (dimensionless), `> 0`.
+    /// How convergence is judged.
+    pub convergence: Convergence,
+    /// [`Convergence::Tolerance`]: the identifier's own `std(C_R)` at most
+    /// this (dimensionless), `> 0`.
     pub c_r_tolerance: f32,
-    /// Convergence of an identifier that estimates the gauge as well: its
-    /// `std(gauge)/gauge` at most this (dimensionless), `> 0`.
+    /// [`Convergence::Tolerance`] of an identifier that estimates the gauge
+    /// as well: its `std(gauge)/gauge` at most this (dimensionless), `> 0`.
     pub gauge_rel_tolerance: f32,
     /// Plausible `C_R`; an estimate outside is never applied.
     pub c_r_range: CrRange,
@@ -135,6 +138,7 @@ impl Default for SupervisorConfig {
             degrade_after: Duration::from_secs(5),
             min_identification: Duration::from_secs(10),
             max_identification: None,
+            convergence: Convergence::Tolerance,
             c_r_tolerance: 5e-4,
             gauge_rel_tolerance: 2e-3,
             c_r_range: CrRange { min: 0.9, max: 1.1 },
@@ -162,6 +166,20 @@ impl SupervisorConfig {
         }
         positive_param(self.c_r_tolerance, "c_r_tolerance")?;
         positive_param(self.gauge_rel_tolerance, "gauge_rel_tolerance")?;
+        if let Convergence::Settled {
+            window,
+            sigmas,
+            consistency,
+        } = self.convergence
+        {
+            if window < self.identification_period {
+                return Err(Error::InvalidParameter("convergence.window"));
+            }
+            positive_param(sigmas, "convergence.sigmas")?;
+            if !(consistency.is_finite() && consistency >= 1.0) {
+                return Err(Error::InvalidParameter("convergence.consistency"));
+            }
+        }
         let r = self.c_r_range;
         if !(r.min.is_finite() && r.max.is_finite() && r.min > 0.0 && r.min < r.max) {
             return Err(Error::InvalidParameter("c_r_range"));
@@ -170,6 +188,90 @@ impl SupervisorConfig {
         Ok(())
     }
 }
+
+/// How the supervisor judges that an identification converged (beyond
+/// `min_identification`, a plausible `C_R` and an estimate off its bound,
+/// which every rule needs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Convergence {
+    /// The identifier's `std(C_R)` at most `c_r_tolerance` (and, for an
+    /// identifier of the gauge, `std(gauge)/gauge` at most
+    /// `gauge_rel_tolerance`): an accuracy the caller requires. Whether an
+    /// identification can reach it depends on its length and noise: the
+    /// paper's procedure.
+    Tolerance,
+    /// Judged against the identifier's own uncertainty, not an absolute
+    /// number: over the last `window` (at least one identification period)
+    ///
+    /// * the estimate moved by at most `sigmas` (`> 0`) of its current std,
+    ///   for `C_R` and, when identified, the gauge (it has settled: a
+    ///   transient or a drifting model moves it by more);
+    /// * its std shrank (information arrived: a robot at rest settles
+    ///   trivially and does not converge);
+    /// * for an identifier with a model bound
+    ///   ([`Identifier::geometry`](crate::identifier::Identifier::geometry)),
+    ///   its std is at most `consistency` (`>= 1`) times that bound, i.e. the
+    ///   headings fit the noise model (a mean normalised innovation squared
+    ///   of at most `consistency²`).
+    ///
+    /// The estimate's std is then whatever the identification achieved; the
+    /// caller judges whether it is enough (the calibration carries it).
+    Settled {
+        /// Span over which the estimate must have settled.
+        window: Duration,
+        /// Largest move over `window`, in standard deviations.
+        sigmas: f32,
+        /// Largest ratio of the reported std to the model bound.
+        consistency: f32,
+    },
+}
+
+impl Convergence {
+    /// [`Convergence::Settled`] over 10 s, within one standard deviation,
+    /// the std at most 1.5 times the model bound.
+    pub const SETTLED: Self = Self::Settled {
+        window: Duration::from_secs(10),
+        sigmas: 1.0,
+        consistency: 1.5,
+    };
+}
+
+/// What the estimate was at one identification tick, for
+/// [`Convergence::Settled`]: `C_R` and its std, and the gauge and its std
+/// (mm; zero when not identified).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Checkpoint {
+    at: Instant,
+    c_r: f32,
+    c_r_std: f32,
+    gauge_mm: f32,
+    gauge_std_mm: f32,
+}
+
+impl Checkpoint {
+    fn of(at: Instant, c: &Calibration) -> Option<Self> {
+        Some(Self {
+            at,
+            c_r: c.c_r(),
+            c_r_std: c.c_r_std?,
+            gauge_mm: c.gauge_mm.unwrap_or(0.0),
+            gauge_std_mm: c.gauge_std_mm.unwrap_or(0.0),
+        })
+    }
+
+    /// `self` (now) has settled since `then`: moved by at most `sigmas` of
+    /// its std, and its std shrank.
+    fn settled_since(&self, then: &Self, sigmas: f32) -> bool {
+        let within = |now: f32, before: f32, std: f32| libm::fabsf(now - before) <= sigmas * std;
+        within(self.c_r, then.c_r, self.c_r_std)
+            && within(self.gauge_mm, then.gauge_mm, self.gauge_std_mm)
+            && self.c_r_std < then.c_r_std
+    }
+}
+
+/// How many checkpoints [`Convergence::Settled`] keeps: one every half
+/// window, so the oldest is between one and one and a half windows old.
+const CHECKPOINTS: usize = 3;
 
 /// Why [`Supervisor::fix`] kept the gains in force.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -288,6 +390,8 @@ pub struct Supervisor<I> {
     interval_straight: bool,
     last_fed_heading: Option<Instant>,
     refusal: Option<Refusal>,
+    /// Oldest first; for [`Convergence::Settled`].
+    checkpoints: [Option<Checkpoint>; CHECKPOINTS],
 }
 
 impl<I: Identifier> Supervisor<I> {
@@ -323,6 +427,7 @@ impl<I: Identifier> Supervisor<I> {
             interval_straight: true,
             last_fed_heading: None,
             refusal: None,
+            checkpoints: [None; CHECKPOINTS],
         })
     }
 
@@ -624,6 +729,7 @@ impl<I: Identifier> Supervisor<I> {
         self.last_usable_heading = None;
         self.last_fed_heading = None;
         self.refusal = None;
+        self.checkpoints = [None; CHECKPOINTS];
     }
 
     fn start_identification(&mut self, now: Instant) {
@@ -683,9 +789,13 @@ impl<I: Identifier> Supervisor<I> {
             self.mode,
             Mode::Identifying | Mode::Degraded(DegradedReason::NotConverged)
         );
-        let converged = estimate
+        let candidate = estimate
             .filter(|_| may_converge)
-            .and_then(|e| self.converged(now, &e));
+            .and_then(|e| self.acceptable(&e));
+        let converged = candidate.filter(|c| self.converged(now, c));
+        if let Some(c) = &candidate {
+            self.checkpoint(now, c);
+        }
         match self.mode {
             Mode::Fixed => None,
             Mode::Identifying | Mode::Degraded(DegradedReason::NotConverged)
@@ -760,17 +870,59 @@ impl<I: Identifier> Supervisor<I> {
         (inside && !estimate.at_bound).then_some(c)
     }
 
-    fn converged(&self, now: Instant, estimate: &Estimate) -> Option<Calibration> {
+    /// Whether the acceptable calibration `c` meets the convergence rule.
+    fn converged(&self, now: Instant, c: &Calibration) -> bool {
         let long_enough = self
             .identifying_since
             .is_some_and(|t| now.saturating_duration_since(t) >= self.config.min_identification);
-        let c = self.acceptable(estimate)?;
-        let tight = c.c_r_std.is_some_and(|s| s <= self.config.c_r_tolerance);
-        let gauge_tight = match (c.gauge_mm, c.gauge_std_mm) {
-            (Some(g), Some(s)) => s <= self.config.gauge_rel_tolerance * g,
-            (None, _) => true,
-            (Some(_), None) => false,
+        long_enough
+            && match self.config.convergence {
+                Convergence::Tolerance => {
+                    let tight = c.c_r_std.is_some_and(|s| s <= self.config.c_r_tolerance);
+                    let gauge_tight = match (c.gauge_mm, c.gauge_std_mm) {
+                        (Some(g), Some(s)) => s <= self.config.gauge_rel_tolerance * g,
+                        (None, _) => true,
+                        (Some(_), None) => false,
+                    };
+                    tight && gauge_tight
+                }
+                Convergence::Settled {
+                    window,
+                    sigmas,
+                    consistency,
+                } => {
+                    let consistent = self
+                        .identifier
+                        .geometry()
+                        .is_none_or(|g| g.c_r_std <= consistency * g.c_r_std_bound);
+                    let reference = self
+                        .checkpoints
+                        .iter()
+                        .flatten()
+                        .rev()
+                        .find(|k| now.saturating_duration_since(k.at) >= window);
+                    let settled = Checkpoint::of(now, c)
+                        .zip(reference)
+                        .is_some_and(|(n, then)| n.settled_since(then, sigmas));
+                    consistent && settled
+                }
+            }
+    }
+
+    /// Keeps a checkpoint every half window for [`Convergence::Settled`].
+    fn checkpoint(&mut self, now: Instant, c: &Calibration) {
+        let Convergence::Settled { window, .. } = self.config.convergence else {
+            return;
         };
-        (long_enough && tight && gauge_tight).then_some(c)
+        let newest = self.checkpoints.iter().flatten().last().map(|k| k.at);
+        let due = newest.is_none_or(|t| {
+            now.saturating_duration_since(t) >= Duration::from_micros(window.as_micros() / 2)
+        });
+        if let (true, Some(k)) = (due, Checkpoint::of(now, c)) {
+            self.checkpoints.rotate_left(1);
+            if let Some(last) = self.checkpoints.last_mut() {
+                *last = Some(k);
+            }
+        }
     }
 }

@@ -282,12 +282,13 @@ impl HeadingWalk {
 }
 
 /// How many levels of the heading's random walk the estimator weighs.
-pub const WALK_HYPOTHESES: usize = 5;
+pub const WALK_HYPOTHESES: usize = 8;
 
 /// The default levels, rad² per mm driven: none, then one decade apart
 /// from 1e-11 (a heading wander of 0.006°/√m) to 1e-8 (0.18°/√m), which
 /// spans smooth floors to loose ground.
-pub const WALK_GRID_PER_MM: [f32; WALK_HYPOTHESES] = [0.0, 1e-11, 1e-10, 1e-9, 1e-8];
+pub const WALK_GRID_PER_MM: [f32; WALK_HYPOTHESES] =
+    [0.0, 1e-11, 3.16e-11, 1e-10, 3.16e-10, 1e-9, 3.16e-9, 1e-8];
 
 /// Prior knowledge of the geometry: a mean and a standard deviation for
 /// each parameter.

@@ -247,6 +247,28 @@ pub struct IdentificationMetrics {
     /// condition, refused), `"nothing_acceptable"`, or `null` (a
     /// calibration was applied).
     pub refused: Option<&'static str>,
+    /// The joint estimator's diagnostics at the end of the phase (`null`
+    /// for the identifiers of `B_p`).
+    pub joint: Option<JointDiagnostics>,
+}
+
+/// What the joint estimator (`crosstrack_core::track_geometry`) says of
+/// its own fit at the end of the identification phase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct JointDiagnostics {
+    /// `std(C_R)` of the Kalman covariance alone (the bound of the model,
+    /// before the consistency scaling), dimensionless.
+    pub c_r_std_bound: f64,
+    /// Mean normalised innovation squared of the used headings
+    /// (dimensionless; 1 for a consistent noise model).
+    pub nis_mean: f64,
+    /// The heading random-walk level learnt from the data, rad² per mm of
+    /// track travel.
+    pub walk_rad2_per_mm: f64,
+    /// Headings used.
+    pub updates: u32,
+    /// Headings rejected by the glitch gate.
+    pub glitches: u32,
 }
 
 /// One straight run.

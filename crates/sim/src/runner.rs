@@ -36,7 +36,7 @@ use crosstrack_core::mrac::Mrac;
 use crosstrack_core::rls::Rls;
 use crosstrack_core::supervisor::{Event, Mode, Refusal, Supervisor};
 use crosstrack_core::time::{Duration, Instant};
-use crosstrack_core::track_geometry::{EstimatorConfig, GeometryEstimator};
+use crosstrack_core::track_geometry::GeometryEstimator;
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::{Control, ExecError, Executive, Report};
 use crosstrack_faults::Schedule;
@@ -378,7 +378,7 @@ fn identifier(s: &Scenario, know: &Knowledge) -> Result<AnyIdentifier, ScenarioE
         // The controller's nominal gauge is what the encoder distances are
         // referred to; the estimator finds the effective one.
         IdentifierKind::Joint => AnyIdentifier::Joint(
-            GeometryEstimator::new(EstimatorConfig::new(know.model.gauge_mm))
+            GeometryEstimator::new(s.estimator_config(know.model.gauge_mm)?)
                 .map_err(|e| invalid_config("identify", &e))?,
         ),
         IdentifierKind::Mrac => AnyIdentifier::Mrac(
@@ -892,6 +892,15 @@ pub(crate) fn identification_phase<S: Stack>(
         ));
     };
     let updates = crosstrack_core::identifier::Identifier::estimate(sup.identifier()).updates;
+    let joint = crosstrack_core::identifier::Identifier::geometry(sup.identifier()).map(|g| {
+        crate::metrics::JointDiagnostics {
+            c_r_std_bound: f64::from(g.c_r_std_bound),
+            nis_mean: f64::from(g.nis_mean),
+            walk_rad2_per_mm: f64::from(g.walk_per_mm),
+            updates: g.updates,
+            glitches: g.glitches,
+        }
+    });
     // The paper's procedure applies the identifier's final estimate,
     // converged or not; the joint estimator's unconverged estimate is
     // refused unless the scenario asks for it ([identify] apply_unconverged).
@@ -945,6 +954,7 @@ pub(crate) fn identification_phase<S: Stack>(
                     Refusal::NotConverged => "not_converged",
                     _ => "nothing_acceptable",
                 }),
+                joint,
             },
             calibration,
         ),

@@ -49,8 +49,9 @@ use crosstrack_core::cross_coupling::CrossCouplingConfig;
 use crosstrack_core::independent::IndependentConfig;
 use crosstrack_core::mrac::{AdaptationGain, MracConfig};
 use crosstrack_core::rls::RlsConfig;
-use crosstrack_core::supervisor::{CrRange, ModelInput, SupervisorConfig};
+use crosstrack_core::supervisor::{Convergence, CrRange, ModelInput, SupervisorConfig};
 use crosstrack_core::time::Duration;
+use crosstrack_core::track_geometry::{EstimatorConfig, HeadingWalk};
 use crosstrack_core::tracks::Tracks;
 use serde::{Deserialize, Serialize};
 
@@ -465,11 +466,13 @@ pub struct IdentifySection {
     pub amplitude_mm_s: f32,
     /// Period of the sinusoid, s.
     pub period_s: f32,
-    /// `"mrac"` (the paper's, the default), `"rls"` (the paper's model,
-    /// least squares) — these two identify `B_p` on the straight run and
-    /// need the gauge known — or `"joint"` (`C_R` and the effective gauge
-    /// together, from every heading and every motion of a weave,
-    /// `crosstrack_core::track_geometry`).
+    /// `"joint"` (the default: `C_R` and the effective gauge together, from
+    /// every heading and every motion of a weave,
+    /// `crosstrack_core::track_geometry`; it needs no gauge, so a
+    /// controller told the nominal one is not biased by skid steering),
+    /// `"mrac"` (the paper's) or `"rls"` (the paper's model, least squares)
+    /// — these two identify `B_p` on the straight run and need the gauge
+    /// known.
     pub identifier: String,
     /// Weave of the identification run: the tracks are commanded
     /// `∓ weave_mm_s·sin(2πt/weave_period_s)` apart about their common
@@ -487,6 +490,21 @@ pub struct IdentifySection {
     /// `"mrac"` and `"rls"` (the paper's procedure applies the final
     /// estimate).
     pub apply_unconverged: Option<bool>,
+    /// How convergence is judged: `"tolerance"` (the identifier's std at
+    /// most `c_r_tolerance`: an accuracy asked for, the paper's procedure)
+    /// or `"settled"` (relative to the identifier's own uncertainty: over
+    /// the last 10 s the estimate moved by at most one of its standard
+    /// deviations while its std shrank, and its std is within 1.5 times
+    /// its model bound; `crosstrack_core::supervisor::Convergence`).
+    /// Default: `"settled"` for `"joint"`, `"tolerance"` for `"mrac"` and
+    /// `"rls"`.
+    pub convergence: Option<String>,
+    /// The heading random walk the joint estimator assumes, rad² per mm
+    /// driven (optional: by default it learns the level from the headings
+    /// among `crosstrack_core::track_geometry::WALK_GRID_PER_MM`). A level
+    /// measured on earlier runs of the robot; the experiments give the
+    /// plant's to compute the bound.
+    pub walk_rad2_per_mm: Option<f32>,
     /// MRAC model gain `k`, 1/s.
     pub mrac_k: f32,
     /// MRAC normalised adaptation rate `γ`, 1/s (ignored when `mrac_k1` is set).
@@ -530,10 +548,12 @@ impl Default for IdentifySection {
             base_mm_s: 20.0,
             amplitude_mm_s: 5.0,
             period_s: 16.0,
-            identifier: "mrac".to_string(),
+            identifier: "joint".to_string(),
             weave_mm_s: None,
             weave_period_s: 16.0,
             apply_unconverged: None,
+            convergence: None,
+            walk_rad2_per_mm: None,
             mrac_k: m.k_per_s,
             mrac_gamma: gamma,
             mrac_k1: None,
@@ -934,6 +954,7 @@ impl Scenario {
         self.identifier_kind()?;
         self.weave_mm_s()?;
         self.apply_unconverged()?;
+        self.estimator_config(600.0)?;
         self.mrac_config()?;
         self.rls_config()?;
         self.supervisor_config()?;
@@ -1194,6 +1215,51 @@ impl Scenario {
     pub fn apply_unconverged(&self) -> Result<bool, ScenarioError> {
         let joint = self.identifier_kind()? == IdentifierKind::Joint;
         Ok(self.identify.apply_unconverged.unwrap_or(!joint))
+    }
+
+    /// The joint estimator's configuration for a controller that believes
+    /// the gauge `nominal_gauge_mm` (mm): the walk level learnt, or known
+    /// (`[identify] walk_rad2_per_mm`).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for a walk level that is negative or not
+    /// finite.
+    pub fn estimator_config(
+        &self,
+        nominal_gauge_mm: f32,
+    ) -> Result<EstimatorConfig, ScenarioError> {
+        Ok(match self.identify.walk_rad2_per_mm {
+            None => EstimatorConfig::new(nominal_gauge_mm),
+            Some(w) => EstimatorConfig::with_known_walk(
+                nominal_gauge_mm,
+                HeadingWalk {
+                    per_mm: non_negative("identify.walk_rad2_per_mm", w)?,
+                    ..HeadingWalk::NONE
+                },
+            ),
+        })
+    }
+
+    /// The convergence rule (`[identify] convergence`, or its default for
+    /// the identifier).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for an unknown identifier or rule.
+    pub fn convergence(&self) -> Result<Convergence, ScenarioError> {
+        let joint = self.identifier_kind()? == IdentifierKind::Joint;
+        let rule = self.identify.convergence.as_deref().unwrap_or(if joint {
+            "settled"
+        } else {
+            "tolerance"
+        });
+        match rule {
+            "settled" => Ok(Convergence::SETTLED),
+            "tolerance" => Ok(Convergence::Tolerance),
+            other => Err(invalid(
+                "identify.convergence",
+                format!("unknown rule `{other}` (expected `settled` or `tolerance`)"),
+            )),
+        }
     }
 
     /// The plant's configuration.
@@ -1464,6 +1530,7 @@ impl Scenario {
         let config = SupervisorConfig {
             control_period: period,
             max_control_step: period.saturating_mul(3),
+            convergence: self.convergence()?,
             c_r_tolerance: positive("identify.c_r_tolerance", self.identify.c_r_tolerance)?,
             min_identification: seconds("identify.min_time_s", min_time_s.max(1e-6))?,
             refine_for: None,
@@ -1521,8 +1588,14 @@ distance_mm = 4000.0
 speed_mm_s = 100.0
 runs = 10
 "#;
-        assert_eq!(Scenario::from_toml(text).unwrap(), Scenario::default());
+        // The first issue's example names the paper's identifier; the
+        // default identifier is now the joint estimator (which needs no
+        // gauge), and everything else is the example.
+        let mut paper = Scenario::default();
+        paper.identify.identifier = "mrac".to_string();
+        assert_eq!(Scenario::from_toml(text).unwrap(), paper);
         assert_eq!(Scenario::from_toml("").unwrap(), Scenario::default());
+        assert_eq!(Scenario::default().identify.identifier, "joint");
         let round = Scenario::from_toml(&Scenario::default().to_toml().unwrap()).unwrap();
         assert_eq!(round, Scenario::default());
     }

@@ -4,9 +4,11 @@
 use crosstrack_sim::runner::run;
 use crosstrack_sim::scenario::{Scenario, ScenarioError};
 
+/// The paper's identifier (its 20 s identification converges; the joint
+/// estimator's settling needs longer): these tests are about the faults.
 fn scenario(extra: &str) -> Result<Scenario, ScenarioError> {
     Scenario::from_toml(&format!(
-        "seed = 5\n[identify]\nduration_s = 20.0\n[drive]\ndistance_mm = 500.0\nruns = 1\n{extra}"
+        "seed = 5\n[identify]\nduration_s = 20.0\nidentifier = \"mrac\"\n[drive]\ndistance_mm = 500.0\nruns = 1\n{extra}"
     ))
 }
 
@@ -113,7 +115,7 @@ fn a_calibration_too_uncertain_to_store_is_not_the_robots_memory() {
     // MRAC averages after a 15 s burn-in): it is not written to flash, so
     // the runs boot uncalibrated and drive with C_R = 1.
     let s = Scenario::from_toml(
-        "seed = 2\n[identify]\nduration_s = 12.0\n[drive]\ndistance_mm = 300.0\nruns = 1\n",
+        "seed = 2\n[identify]\nduration_s = 12.0\nidentifier = \"mrac\"\n[drive]\ndistance_mm = 300.0\nruns = 1\n",
     )
     .unwrap();
     let m = run(&s).unwrap().metrics;

@@ -75,9 +75,14 @@ fn the_accepted_seeds_parse_and_round_trip() {
         assert_eq!(back, s, "{name}");
     }
     let default = Scenario::default();
-    for name in ["seed_default", "seed_empty", "seed_doc_example"] {
+    for name in ["seed_default", "seed_empty"] {
         assert_eq!(parse(name).unwrap(), default, "{name}");
     }
+    // The paper's scenario (examples/scenarios/paper.toml) is the default
+    // but for the paper's identifier.
+    let mut paper = default.clone();
+    paper.identify.identifier = "mrac".to_string();
+    assert_eq!(parse("seed_doc_example").unwrap(), paper);
     // The full default file is what `to_toml` writes (regenerate it when a
     // key is added).
     let text = std::fs::read_to_string(corpus().join("seed_default")).unwrap();

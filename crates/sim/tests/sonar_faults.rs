@@ -10,9 +10,11 @@ use crosstrack_sim::scenario::Scenario;
 
 const SEEDS: u64 = 8;
 
+/// The paper's identifier, whose response to each sonar fault these tests
+/// pin down.
 fn scenario(seed: u64, faults: &str) -> Scenario {
     Scenario::from_toml(&format!(
-        "seed = {seed}\n[drive]\nruns = 1\ndistance_mm = 200.0\n[faults]\n{faults}\n"
+        "seed = {seed}\n[identify]\nidentifier = \"mrac\"\n[drive]\nruns = 1\ndistance_mm = 200.0\n[faults]\n{faults}\n"
     ))
     .unwrap()
 }

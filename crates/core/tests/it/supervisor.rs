@@ -832,3 +832,64 @@ fn the_joint_estimator_identifies_c_r_and_the_effective_gauge() {
     assert!((short - 1.0 / chi).abs() < 0.1, "(C_R − 1) ratio {short}");
     assert!((f64::from(b.c_r()) - true_c_r).abs() > 3.0 * f64::from(b.c_r_std.unwrap()));
 }
+
+/// The settled rule judges convergence against the estimator's own
+/// uncertainty: a robot standing at the wall (headings, no motion) gives
+/// the estimate nothing to learn and never converges, however still the
+/// estimate sits; the weave converges once the estimate has stopped moving
+/// relative to its std (at least `min_identification` plus one window
+/// in), and the converged `C_R` is within three of its std of the truth.
+#[test]
+fn the_settled_rule_needs_information_and_a_still_estimate() {
+    use crosstrack_core::identifier::AnyIdentifier;
+    use crosstrack_core::supervisor::Convergence;
+    use crosstrack_core::track_geometry::{EstimatorConfig, GeometryEstimator};
+    let cfg = SupervisorConfig {
+        refine_for: None,
+        convergence: Convergence::SETTLED,
+        ..SupervisorConfig::default()
+    };
+    let joint =
+        || AnyIdentifier::Joint(GeometryEstimator::new(EstimatorConfig::new(600.0)).unwrap());
+    let rho = 1.0 / 1.003;
+
+    let mut still = Harness::new(rho, joint(), cfg);
+    still.straight(0.0, 60.0);
+    assert_eq!(still.sup.mode(), Mode::Identifying, "{:?}", still.events);
+
+    let mut moving = Harness::new(rho, joint(), cfg);
+    weave(&mut moving, 60.0);
+    let converged_at = moving
+        .events
+        .iter()
+        .find(|(_, e)| matches!(e, Event::Converged(_)))
+        .map(|(t, _)| *t)
+        .expect("the weave converges");
+    assert!(converged_at >= 20.0, "converged at {converged_at} s");
+    let Event::Fixed {
+        calibration: Some(c),
+        ..
+    } = moving.sup.fix()
+    else {
+        panic!("{:?}", moving.events)
+    };
+    let r = moving.robot.radius_mm;
+    let (c_r, std) = (f64::from(c.c_r()), f64::from(c.c_r_std.unwrap()));
+    assert!((c_r - r[1] / r[0]).abs() < 3.0 * std, "{c_r} ± {std}");
+
+    // A window shorter than an identification period is refused.
+    let bad = SupervisorConfig {
+        convergence: Convergence::Settled {
+            window: Duration::from_millis(100),
+            sigmas: 1.0,
+            consistency: 1.5,
+        },
+        ..SupervisorConfig::default()
+    };
+    assert_eq!(
+        bad.validate(),
+        Err(crosstrack_core::Error::InvalidParameter(
+            "convergence.window"
+        ))
+    );
+}

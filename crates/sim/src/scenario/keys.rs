@@ -592,6 +592,18 @@ pub const KEYS: &[Key] = &[
         "Apply an estimate that never converged at the end of identification. Default `false` for `joint` (refused, with the reason), `true` for `mrac` and `rls` (the paper's procedure).",
     ),
     key(
+        "identify.convergence",
+        "",
+        Range::OneOf(&["settled", "tolerance"]),
+        "How convergence is judged: `\"tolerance\"`: the identifier's `std(C_R)` at most `c_r_tolerance` (an accuracy asked for); `\"settled\"`: relative to the identifier's own uncertainty (over the last 10 s the estimate moved by at most one std while its std shrank, and the std is within 1.5x its model bound). Default `settled` for `joint`, `tolerance` for `mrac` and `rls`.",
+    ),
+    key(
+        "identify.walk_rad2_per_mm",
+        "rad²/mm",
+        closed(0.0, 1e-3),
+        "The heading random walk the joint estimator assumes, per mm driven (a level measured on earlier runs). Default: learnt from the headings.",
+    ),
+    key(
         "identify.mrac_k",
         "1/s",
         closed(1e-3, 1000.0),
@@ -619,7 +631,7 @@ pub const KEYS: &[Key] = &[
         "identify.c_r_tolerance",
         "",
         above(0.0, 0.1),
-        "Convergence when the identifier's `std(C_R)` is at most this.",
+        "Convergence (rule `tolerance`) when the identifier's `std(C_R)` is at most this.",
     ),
     key(
         "identify.min_time_s",
