@@ -8,6 +8,11 @@
 //! | 10 runs of 4 m, hybrid vs cross-coupling only | Table 1 | [`table1`] |
 //! | spread of the identified `C_R` over seeds | math.md §5 | [`efficiency`] |
 //! | UMBmark (Borenstein & Feng 1996) | — | [`umbmark`] |
+//! | robots the controller was not told about, over seeds | — | [`unseen`] |
+
+mod unseen;
+
+pub use unseen::{UnseenRow, unseen, unseen_plant};
 
 use std::string::{String, ToString};
 use std::vec::Vec;
