@@ -8,15 +8,20 @@ use std::path::Path;
 use crate::exit::Error;
 use crate::output::Staging;
 use crate::plot::{Chart, Series};
-use crosstrack_sim::experiments::{self, BiasRow, CrSource, EfficiencyRow, UmbmarkResult};
+use crosstrack_sim::experiments::seeded::{OverSeeds, Percentiles};
+use crosstrack_sim::experiments::{
+    self, BiasRow, CrSource, EfficiencyRow, Table1OverSeeds, Table1RowOverSeeds, UmbmarkOverSeeds,
+    UmbmarkResult,
+};
 use crosstrack_sim::metrics::{Phase, TraceRow};
 use crosstrack_sim::runner::Outcome;
 use crosstrack_sim::scenario::Scenario;
 
 /// Options of the paper command.
 pub(crate) struct Options {
-    /// Seeds of the identifier-efficiency study (at least 2: a spread
-    /// needs two; 100 for the report's numbers).
+    /// Seeds of every study over seeds (efficiency, bias, Table 1,
+    /// UMBmark; at least 2: a spread needs two; 100 for the report's
+    /// numbers).
     pub(crate) seeds: u64,
     /// Replace a non-empty output directory.
     pub(crate) force: bool,
@@ -33,13 +38,35 @@ struct Results {
     /// The bound over the efficiency study's longest identification.
     cr_efficiency: Vec<(f64, f64)>,
     table1: (Outcome, Outcome),
+    table1_seeds: Table1OverSeeds,
     efficiency: Vec<EfficiencyRow>,
     bias: Vec<BiasRow>,
     umbmark: Vec<UmbmarkResult>,
+    umbmark_seeds: Vec<UmbmarkOverSeeds>,
+    /// The scenario's own seed: the single runs'.
+    seed: u64,
 }
 
 /// The identification times of the efficiency study, s.
 const EFFICIENCY_S: [f32; 3] = [30.0, 60.0, 120.0];
+
+/// UMBmark's injected diameter ratios `r_R/r_L`.
+const UMBMARK_RATIOS: [f64; 3] = [1.001, 1.003, 1.01];
+
+/// UMBmark's `C_R` sources, in the order of its single-run results.
+const UMBMARK_SOURCES: [CrSource; 3] = [CrSource::Unity, CrSource::Identified, CrSource::True];
+
+/// UMBmark's square side, mm, and runs each way.
+const UMBMARK_SIDE_MM: f32 = 4000.0;
+const UMBMARK_RUNS: u32 = 5;
+
+/// Scenario runs per seed of each study over seeds: efficiency (both
+/// identifiers, each duration), bias (2 model inputs × 2 gauges), Table 1
+/// (hybrid, cross-coupled, floor), UMBmark (each ratio and source).
+const JOBS_PER_SEED: u64 = 2 * EFFICIENCY_S.len() as u64
+    + 4
+    + 3
+    + (UMBMARK_RATIOS.len() * UMBMARK_SOURCES.len()) as u64;
 
 /// Runs every experiment and writes figures and `report.md` into `out`.
 ///
@@ -53,16 +80,14 @@ const EFFICIENCY_S: [f32; 3] = [30.0, 60.0, 120.0];
 pub(crate) fn paper(out: &Path, options: &Options) -> Result<(), Error> {
     if options.seeds < 2 {
         return Err(Error::input(format!(
-            "--seeds {}: the efficiency study needs at least 2 seeds for a spread (the report uses 100)",
+            "--seeds {}: the studies over seeds need at least 2 seeds for a spread (the report uses 100)",
             options.seeds
         )));
     }
     let staging = Staging::new(out, options.force)?;
     let base = Scenario::default();
-    let singles = 2 + 2 + 2 + 9;
-    let seeded = options
-        .seeds
-        .saturating_mul(2 * EFFICIENCY_S.len() as u64 + 4);
+    let singles = 2 + 2 + 2 + (UMBMARK_RATIOS.len() * UMBMARK_SOURCES.len()) as u64;
+    let seeded = options.seeds.saturating_mul(JOBS_PER_SEED);
     let bar = crate::progress::bar(options.progress, singles + seeded, "jobs", "paper");
     let step = |msg: &'static str, jobs: u64| {
         bar.set_message(msg);
@@ -93,19 +118,36 @@ pub(crate) fn paper(out: &Path, options: &Options) -> Result<(), Error> {
     let cr_efficiency = experiments::cramer_rao_c_r(&longest, period, experiments::walk(&longest));
     step("Table 1: 10 runs of 4 m", 2);
     let table1 = experiments::table1(&base)?;
-    step("identifier efficiency over seeds", 2);
+    step("Table 1 over seeds, and its floor", 2);
+    let table1_seeds = experiments::table1_over_seeds(&base, options.seeds, &|| bar.inc(1))?;
+    step("identifier efficiency over seeds", 0);
     let efficiency =
         experiments::efficiency_with_progress(&base, options.seeds, &EFFICIENCY_S, &|| bar.inc(1))?;
     step("bias of the paper's model", 0);
     let bias = experiments::bias_with_progress(&base, options.seeds, 60.0, &|| bar.inc(1))?;
     step("UMBmark", 0);
     let mut umbmark = Vec::new();
-    for ratio in [1.001, 1.003, 1.01] {
-        for source in [CrSource::Unity, CrSource::Identified, CrSource::True] {
-            umbmark.push(experiments::umbmark(&base, ratio, source, 4000.0, 5)?);
+    for ratio in UMBMARK_RATIOS {
+        for source in UMBMARK_SOURCES {
+            umbmark.push(experiments::umbmark(
+                &base,
+                ratio,
+                source,
+                UMBMARK_SIDE_MM,
+                UMBMARK_RUNS,
+            )?);
             bar.inc(1);
         }
     }
+    step("UMBmark over seeds", 0);
+    let umbmark_seeds = experiments::umbmark_over_seeds(
+        &base,
+        &UMBMARK_RATIOS,
+        UMBMARK_SIDE_MM,
+        UMBMARK_RUNS,
+        options.seeds,
+        &|| bar.inc(1),
+    )?;
     step("figures and report", 0);
     let results = Results {
         fig5,
@@ -114,9 +156,12 @@ pub(crate) fn paper(out: &Path, options: &Options) -> Result<(), Error> {
         cr_band,
         cr_efficiency,
         table1,
+        table1_seeds,
         efficiency,
         bias,
         umbmark,
+        umbmark_seeds,
+        seed: base.seed,
     };
     figures(&results, staging.path()).map_err(Error::failed)?;
     let report = report(&results, options);
@@ -402,6 +447,7 @@ fn report(r: &Results, options: &Options) -> String {
     let _ = writeln!(w, "|---|---|---|---|---|---|");
     fmt_run_table(w, "hybrid (identified C_R)", &r.table1.0, "< 1.3 cm, < 1°");
     fmt_run_table(w, "cross-coupling only", &r.table1.1, "< 6.7 cm, < 3.2°");
+    table1_over_seeds(w, r, options);
 
     let _ = writeln!(w, "\n## Identifier efficiency ({} seeds)\n", options.seeds);
     let _ = writeln!(
@@ -441,13 +487,14 @@ fn report(r: &Results, options: &Options) -> String {
     );
     let _ = writeln!(
         w,
-        "| model input u | gauge the controller believes | mean C_R ± s.e. | true C_R | bias |"
+        "| model input u | gauge the controller believes | mean C_R ± s.e. | true C_R | bias | spread | median [p10, p90] |"
     );
-    let _ = writeln!(w, "|---|---|---|---|---|");
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|");
     for b in &r.bias {
+        let p = &b.percentiles;
         let _ = writeln!(
             w,
-            "| {} | {:.0} mm | {:.5} ± {:.5} | {:.5} | {:+.1e} |",
+            "| {} | {:.0} mm | {:.5} ± {:.5} | {:.5} | {:+.1e} | {:.1e} | {:.5} [{:.5}, {:.5}] |",
             if b.model_input == "reference" {
                 "commands (paper's Eq. 8)"
             } else {
@@ -457,10 +504,18 @@ fn report(r: &Results, options: &Options) -> String {
             b.mean,
             b.mean_se,
             b.c_r_true,
-            b.mean - b.c_r_true
+            b.mean - b.c_r_true,
+            b.spread,
+            p.median,
+            p.p10,
+            p.p90,
         );
     }
-    let _ = writeln!(w);
+    let _ = writeln!(
+        w,
+        "\nThe spread and percentiles are of the single seeds' estimates: one identification lands that far from \
+         the mean; the bias is the mean's, known to ± its standard error.\n"
+    );
 
     let _ = writeln!(w, "## UMBmark (4 m square, 5 runs each way)\n");
     let _ = writeln!(
@@ -484,9 +539,94 @@ fn report(r: &Results, options: &Options) -> String {
     }
     let _ = writeln!(
         w,
-        "\nE_max,syst as defined by Borenstein & Feng (1996); they report at least a tenfold reduction from offline calibration."
+        "\nE_max,syst as defined by Borenstein & Feng (1996); they report at least a tenfold reduction from offline calibration. \
+         The table above is one seed (seed {}); over seeds:\n",
+        r.seed
     );
+    umbmark_over_seeds(w, r, options);
     out
+}
+
+/// `median [p10, p90]` in `precision` decimals.
+fn fmt_percentiles(p: &Percentiles, precision: usize) -> String {
+    format!(
+        "{:.precision$} [{:.precision$}, {:.precision$}]",
+        p.median, p.p10, p.p90
+    )
+}
+
+fn table1_over_seeds(w: &mut String, r: &Results, options: &Options) {
+    let t = &r.table1_seeds;
+    let _ = writeln!(
+        w,
+        "\n### Over {} seeds, against the floor\n\nEach seed's value is the worst of its 10 runs, as in the table \
+         above. The floor is the same plant, seed and runs driven with the true C_R at the drive speed and the \
+         effective gauge (χ·b on the encoders' scale): what a perfect identification would give.\n",
+        options.seeds
+    );
+    let _ = writeln!(
+        w,
+        "| control | quantity | single run (seed {}) | median [p10, p90] |",
+        r.seed
+    );
+    let _ = writeln!(w, "|---|---|---|---|");
+    let rows: [(&str, &Table1RowOverSeeds); 3] = [
+        ("hybrid (identified C_R)", &t.hybrid),
+        ("floor (true C_R and gauge)", &t.floor),
+        ("cross-coupling only", &t.cross_coupled),
+    ];
+    for (name, row) in rows {
+        let quantities: [(&str, &OverSeeds, &str, usize); 4] = [
+            ("C_R", &row.c_r_used, "", 5),
+            ("max position error", &row.position_mm, " mm", 1),
+            ("max lateral error", &row.contour_mm, " mm", 1),
+            ("max orientation error", &row.orientation_deg, "°", 2),
+        ];
+        for (quantity, d, unit, precision) in quantities {
+            let _ = writeln!(
+                w,
+                "| {name} | {quantity} | {}{unit} | {}{unit} |",
+                d.at(r.seed)
+                    .map_or("—".to_string(), |v| format!("{v:.precision$}")),
+                fmt_percentiles(&d.percentiles, precision),
+            );
+        }
+    }
+    let (pos_median, pos_p90) = t.over_floor(|row| &row.position_mm);
+    let (lat_median, lat_p90) = t.over_floor(|row| &row.contour_mm);
+    let _ = writeln!(
+        w,
+        "\nHybrid / floor: max position error {pos_median:.2}× at the median and {pos_p90:.2}× at the 90th \
+         percentile; max lateral error {lat_median:.2}× and {lat_p90:.2}× (issue 10's target: 1.1× at both)."
+    );
+}
+
+fn umbmark_over_seeds(w: &mut String, r: &Results, options: &Options) {
+    let _ = writeln!(
+        w,
+        "| r_R/r_L | seeds | C_R = 1 | C_R identified online | C_R true | identified C_R | reduction (identified) | seeds reaching 10× |"
+    );
+    let _ = writeln!(w, "|---|---|---|---|---|---|---|---|");
+    for u in &r.umbmark_seeds {
+        let _ = writeln!(
+            w,
+            "| {:.3} | {} | {} mm | {} mm | {} mm | {} | {}× | {:.0} % |",
+            u.ratio,
+            u.reduction.percentiles.n,
+            fmt_percentiles(&u.unity.percentiles, 0),
+            fmt_percentiles(&u.identified.percentiles, 0),
+            fmt_percentiles(&u.truth.percentiles, 0),
+            fmt_percentiles(&u.c_r_identified.percentiles, 5),
+            fmt_percentiles(&u.reduction.percentiles, 1),
+            100.0 * u.reduction.fraction_at_least(10.0),
+        );
+    }
+    let _ = writeln!(
+        w,
+        "\nMedian [10th, 90th percentile] over {} seeds; the reduction is each seed's C_R = 1 error over its \
+         identified-C_R error.",
+        options.seeds
+    );
 }
 
 fn results_json(r: &Results) -> String {
@@ -517,6 +657,7 @@ fn results_json(r: &Results) -> String {
             serde_json::json!({
                 "model_input": b.model_input, "gauge_mm": b.gauge_mm, "seeds": b.seeds,
                 "mean": b.mean, "mean_se": b.mean_se, "c_r_true": b.c_r_true,
+                "spread": b.spread, "percentiles": percentiles_json(&b.percentiles),
             })
         })
         .collect();
@@ -525,6 +666,46 @@ fn results_json(r: &Results) -> String {
         "fig10_mrac": r.mrac.metrics, "fig10_rls": r.rls.metrics,
         "table1_hybrid": r.table1.0.metrics, "table1_cross_coupled": r.table1.1.metrics,
         "efficiency": eff, "bias": bias, "umbmark": umb,
+        "table1_over_seeds": table1_json(&r.table1_seeds),
+        "umbmark_over_seeds": r.umbmark_seeds.iter().map(|u| serde_json::json!({
+            "ratio": u.ratio, "e_max_syst_mm": {
+                "unity": over_seeds_json(&u.unity), "identified": over_seeds_json(&u.identified),
+                "true": over_seeds_json(&u.truth),
+            },
+            "c_r_identified": over_seeds_json(&u.c_r_identified),
+            "reduction": over_seeds_json(&u.reduction),
+            "fraction_reduction_at_least_10": u.reduction.fraction_at_least(10.0),
+        })).collect::<Vec<_>>(),
     });
     serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"
+}
+
+fn percentiles_json(p: &Percentiles) -> serde_json::Value {
+    serde_json::json!({ "median": p.median, "p10": p.p10, "p90": p.p90, "n": p.n })
+}
+
+/// A quantity over seeds: `values` in seed order (seed 0 first) and their
+/// percentiles.
+fn over_seeds_json(d: &OverSeeds) -> serde_json::Value {
+    serde_json::json!({ "values": d.values, "percentiles": percentiles_json(&d.percentiles) })
+}
+
+fn table1_json(t: &Table1OverSeeds) -> serde_json::Value {
+    let row = |r: &Table1RowOverSeeds| {
+        serde_json::json!({
+            "c_r_used": over_seeds_json(&r.c_r_used),
+            "max_final_position_error_mm": over_seeds_json(&r.position_mm),
+            "max_abs_contour_error_mm": over_seeds_json(&r.contour_mm),
+            "max_abs_orientation_error_deg": over_seeds_json(&r.orientation_deg),
+        })
+    };
+    let ratio = |(median, p90): (f64, f64)| serde_json::json!({ "median": median, "p90": p90 });
+    serde_json::json!({
+        "seeds": t.seeds.len(),
+        "hybrid": row(&t.hybrid), "cross_coupled": row(&t.cross_coupled), "floor": row(&t.floor),
+        "hybrid_over_floor": {
+            "max_final_position_error_mm": ratio(t.over_floor(|r| &r.position_mm)),
+            "max_abs_contour_error_mm": ratio(t.over_floor(|r| &r.contour_mm)),
+        },
+    })
 }

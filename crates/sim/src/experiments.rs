@@ -8,6 +8,13 @@
 //! | 10 runs of 4 m, hybrid vs cross-coupling only | Table 1 | [`table1`] |
 //! | spread of the identified `C_R` over seeds | math.md §5 | [`efficiency`] |
 //! | UMBmark (Borenstein & Feng 1996) | — | [`umbmark`] |
+//! | Table 1 over seeds, against the true-`C_R` floor | Table 1 | [`table1_over_seeds`] |
+//! | UMBmark over seeds | — | [`umbmark_over_seeds`] |
+//!
+//! Every headline number is one draw of the plant's noise: [`seeded`] runs
+//! an experiment for seeds `0..n` and summarises it by percentiles.
+
+pub mod seeded;
 
 use std::string::{String, ToString};
 use std::vec::Vec;
@@ -21,6 +28,7 @@ use crosstrack_executive::Control;
 use crate::knowledge::Knowledge;
 use crate::runner::{self, Outcome, RunError, Stack as _};
 use crate::scenario::{Scenario, ScenarioError};
+use seeded::{over_seeds, Moments, OverSeeds, Percentiles};
 
 /// Fig. 5/6: one long straight run with independent proportional loops and
 /// one with cross-coupling (`C_R = 1`), from the same seed.
@@ -120,13 +128,158 @@ pub fn walk(s: &Scenario) -> f64 {
 /// # Errors
 /// [`RunError`].
 pub fn table1(base: &Scenario) -> Result<(Outcome, Outcome), RunError> {
+    let [hybrid, cc] = table1_scenarios(base);
+    Ok((runner::run(&hybrid)?, runner::run(&cc)?))
+}
+
+/// Table 1's two rows as scenarios: hybrid (identifying `C_R` with the
+/// scenario's identifier) and cross-coupling only.
+fn table1_scenarios(base: &Scenario) -> [Scenario; 2] {
     let mut hybrid = base.clone();
     hybrid.drive.mode = "hybrid".to_string();
     hybrid.drive.c_r = None;
     let mut cc = base.clone();
     cc.drive.mode = "cross_coupled".to_string();
     cc.drive.c_r = None;
-    Ok((runner::run(&hybrid)?, runner::run(&cc)?))
+    [hybrid, cc]
+}
+
+/// The floor under Table 1's hybrid row: the same plant and runs driven
+/// with what a perfect identification would give, the true `C_R` at the
+/// drive speed ([`crate::plant::PlantConfig::c_r_at`]) and the effective
+/// gauge on the encoders' scale
+/// ([`crate::plant::PlantConfig::encoder_gauge_mm`]). What is left is the
+/// plant's slip noise, which no `C_R` corrects.
+///
+/// # Errors
+/// [`ScenarioError`] for an invalid plant.
+pub fn floor_scenario(base: &Scenario) -> Result<Scenario, ScenarioError> {
+    let plant = base.plant_config()?;
+    let mut s = base.clone();
+    s.drive.mode = "hybrid".to_string();
+    s.drive.c_r = Some(plant.c_r_at(s.drive.speed_mm_s));
+    s.controller.gauge_mm = Some(plant.encoder_gauge_mm());
+    Ok(s)
+}
+
+/// One Table 1 row of one seed: the worst of its runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Table1Row {
+    /// The `C_R` the runs used.
+    pub c_r_used: f64,
+    /// Largest final position error over the runs, mm.
+    pub position_mm: f64,
+    /// Largest |contour (lateral) error| over the runs, mm.
+    pub contour_mm: f64,
+    /// Largest |orientation error| over the runs, degrees.
+    pub orientation_deg: f64,
+}
+
+impl Table1Row {
+    fn of(m: &crate::metrics::Metrics) -> Self {
+        Self {
+            c_r_used: m.c_r_used,
+            position_mm: m.summary.max_final_position_error_mm,
+            contour_mm: m.summary.max_abs_contour_error_mm,
+            orientation_deg: m.summary.max_abs_orientation_error_deg,
+        }
+    }
+}
+
+/// Table 1 of one seed: the hybrid row, the cross-coupled row and the
+/// floor ([`floor_scenario`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Table1Seed {
+    /// Identified `C_R` (hybrid).
+    pub hybrid: Table1Row,
+    /// `C_R = 1`.
+    pub cross_coupled: Table1Row,
+    /// The true `C_R` and effective gauge.
+    pub floor: Table1Row,
+}
+
+/// One Table 1 row over seeds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table1RowOverSeeds {
+    /// The `C_R` the runs used.
+    pub c_r_used: OverSeeds,
+    /// Worst final position error of the seed's runs, mm.
+    pub position_mm: OverSeeds,
+    /// Worst |contour error| of the seed's runs, mm.
+    pub contour_mm: OverSeeds,
+    /// Worst |orientation error| of the seed's runs, degrees.
+    pub orientation_deg: OverSeeds,
+}
+
+impl Table1RowOverSeeds {
+    fn of(seeds: &[Table1Seed], row: fn(&Table1Seed) -> Table1Row) -> Self {
+        Self {
+            c_r_used: OverSeeds::of(seeds, |s| row(s).c_r_used),
+            position_mm: OverSeeds::of(seeds, |s| row(s).position_mm),
+            contour_mm: OverSeeds::of(seeds, |s| row(s).contour_mm),
+            orientation_deg: OverSeeds::of(seeds, |s| row(s).orientation_deg),
+        }
+    }
+}
+
+/// Table 1 over seeds `0..n`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table1OverSeeds {
+    /// Each seed's table, in seed order.
+    pub seeds: Vec<Table1Seed>,
+    /// The hybrid row (identified `C_R`).
+    pub hybrid: Table1RowOverSeeds,
+    /// The cross-coupled row (`C_R = 1`).
+    pub cross_coupled: Table1RowOverSeeds,
+    /// The floor: true `C_R` and effective gauge.
+    pub floor: Table1RowOverSeeds,
+}
+
+impl Table1OverSeeds {
+    /// `hybrid / floor` of a quantity's median and of its 90th percentile.
+    #[must_use]
+    pub fn over_floor(&self, quantity: fn(&Table1RowOverSeeds) -> &OverSeeds) -> (f64, f64) {
+        let (h, f) = (
+            quantity(&self.hybrid).percentiles,
+            quantity(&self.floor).percentiles,
+        );
+        (h.median / f.median, h.p90 / f.p90)
+    }
+}
+
+/// Table 1 ([`table1`]) for seeds `0..seeds` (the scenario's own seed is
+/// replaced), with the floor ([`floor_scenario`]) of each seed, in
+/// parallel. Calls `done` after each of the `3 × seeds` scenario runs.
+///
+/// # Errors
+/// [`RunError`].
+pub fn table1_over_seeds(
+    base: &Scenario,
+    seeds: u64,
+    done: &(dyn Fn() + Sync),
+) -> Result<Table1OverSeeds, RunError> {
+    let [hybrid, cc] = table1_scenarios(base);
+    let floor = floor_scenario(base)?;
+    let per_seed = over_seeds(seeds, |seed| {
+        let row = |s: &Scenario| {
+            let mut s = s.clone();
+            s.seed = seed;
+            let m = runner::run_into(&s, &mut crate::metrics::Discard)?;
+            done();
+            Ok::<_, RunError>(Table1Row::of(&m))
+        };
+        Ok(Table1Seed {
+            hybrid: row(&hybrid)?,
+            cross_coupled: row(&cc)?,
+            floor: row(&floor)?,
+        })
+    })?;
+    Ok(Table1OverSeeds {
+        hybrid: Table1RowOverSeeds::of(&per_seed, |s| s.hybrid),
+        cross_coupled: Table1RowOverSeeds::of(&per_seed, |s| s.cross_coupled),
+        floor: Table1RowOverSeeds::of(&per_seed, |s| s.floor),
+        seeds: per_seed,
+    })
 }
 
 /// One row of the identifier-efficiency study.
@@ -190,36 +343,29 @@ pub fn efficiency_with_progress(
             s.identify.identifier = identifier.to_string();
             s.identify.duration_s = duration;
             let period = s.supervisor_config()?.identification_period.as_secs_f32();
-            let estimates: Vec<(f64, f64)> = (0..seeds)
-                .into_par_iter()
-                .map(|seed| {
-                    let mut s = s.clone();
-                    s.seed = seed;
-                    let r = runner::identify_only(&s).map(|(_, c)| {
-                        c.map(|c| (f64::from(c.c_r()), c.c_r_std.map_or(f64::NAN, f64::from)))
-                    });
-                    done();
-                    r
-                })
-                .collect::<Result<Vec<_>, _>>()?
-                .into_iter()
-                .flatten()
-                .collect();
+            let estimates: Vec<(f64, f64)> = over_seeds(seeds, |seed| {
+                let mut s = s.clone();
+                s.seed = seed;
+                let c = runner::identify_only(&s)?.1;
+                done();
+                Ok(c.map(|c| (f64::from(c.c_r()), c.c_r_std.map_or(f64::NAN, f64::from))))
+            })?
+            .into_iter()
+            .flatten()
+            .collect();
+            let c_r = Moments::of(&estimates.iter().map(|e| e.0).collect::<Vec<_>>());
+            // NaN when any estimate has no std of its own (too few batches).
             #[allow(clippy::cast_precision_loss)]
-            let n = estimates.len() as f64;
-            let mean = estimates.iter().map(|e| e.0).sum::<f64>() / n;
-            let spread =
-                (estimates.iter().map(|e| (e.0 - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-            let reported = estimates.iter().map(|e| e.1).sum::<f64>() / n;
+            let reported = estimates.iter().map(|e| e.1).sum::<f64>() / estimates.len() as f64;
             let bound = cramer_rao_c_r(&s, f64::from(period), walk(&s))
                 .last()
                 .map_or(f64::NAN, |p| p.1);
             rows.push(EfficiencyRow {
                 identifier: identifier.to_string(),
                 duration_s: f64::from(duration),
-                seeds: estimates.len(),
-                mean,
-                spread,
+                seeds: c_r.n,
+                mean: c_r.mean,
+                spread: c_r.std,
                 reported,
                 c_r_true,
                 cramer_rao: bound,
@@ -243,6 +389,10 @@ pub struct BiasRow {
     pub mean: f64,
     /// Standard error of that mean.
     pub mean_se: f64,
+    /// Spread (sample standard deviation) of the identified `C_R` over seeds.
+    pub spread: f64,
+    /// Median and 10th/90th percentiles of the identified `C_R` over seeds.
+    pub percentiles: Percentiles,
     /// The truth.
     pub c_r_true: f64,
 }
@@ -278,29 +428,22 @@ pub fn bias_with_progress(
             s.identify.duration_s = duration_s;
             s.identify.model_input = model_input.to_string();
             s.controller.gauge_mm = Some(gauge_mm);
-            let estimates: Vec<f64> = (0..seeds)
-                .into_par_iter()
-                .map(|seed| {
-                    let mut s = s.clone();
-                    s.seed = seed;
-                    let r = runner::identify_only(&s).map(|(_, c)| c.map(|c| f64::from(c.c_r())));
-                    done();
-                    r
-                })
-                .collect::<Result<Vec<_>, _>>()?
-                .into_iter()
-                .flatten()
-                .collect();
-            #[allow(clippy::cast_precision_loss)]
-            let n = estimates.len() as f64;
-            let mean = estimates.iter().sum::<f64>() / n;
-            let var = estimates.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0);
+            let estimates = over_seeds(seeds, |seed| {
+                let mut s = s.clone();
+                s.seed = seed;
+                let c = runner::identify_only(&s)?.1;
+                done();
+                Ok(c.map_or(f64::NAN, |c| f64::from(c.c_r())))
+            })?;
+            let m = Moments::of(&estimates);
             rows.push(BiasRow {
                 model_input: model_input.to_string(),
                 gauge_mm,
-                seeds: estimates.len(),
-                mean,
-                mean_se: (var / n).sqrt(),
+                seeds: m.n,
+                mean: m.mean,
+                mean_se: m.se(),
+                spread: m.std,
+                percentiles: Percentiles::of(&estimates),
                 c_r_true: f64::from(plant.c_r_true()),
             });
         }
@@ -403,6 +546,95 @@ pub fn umbmark(
         cw,
         ccw,
     })
+}
+
+/// UMBmark of one diameter ratio over seeds: `E_max,syst` for each `C_R`
+/// source, seed by seed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UmbmarkOverSeeds {
+    /// Injected ratio `r_R/r_L`.
+    pub ratio: f64,
+    /// `E_max,syst` with `C_R = 1`, mm.
+    pub unity: OverSeeds,
+    /// `E_max,syst` with the `C_R` identified online, mm.
+    pub identified: OverSeeds,
+    /// `E_max,syst` with the true `C_R`, mm.
+    pub truth: OverSeeds,
+    /// The identified `C_R`.
+    pub c_r_identified: OverSeeds,
+    /// The reduction factor `unity / identified` of each seed.
+    pub reduction: OverSeeds,
+}
+
+/// [`umbmark`] for each of `ratios` and each [`CrSource`], for seeds
+/// `0..seeds` (the scenario's own seed is replaced), in parallel over
+/// seeds. Calls `done` after each of the `3 × ratios.len() × seeds`
+/// benchmarks.
+///
+/// # Errors
+/// [`RunError`].
+pub fn umbmark_over_seeds(
+    base: &Scenario,
+    ratios: &[f64],
+    side_mm: f32,
+    runs: u32,
+    seeds: u64,
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<UmbmarkOverSeeds>, RunError> {
+    // Per seed, per ratio: (unity, identified, true, identified C_R).
+    let per_seed = over_seeds(seeds, |seed| {
+        let mut s = base.clone();
+        s.seed = seed;
+        ratios
+            .iter()
+            .map(|&ratio| {
+                let one = |source| {
+                    let u = umbmark(&s, ratio, source, side_mm, runs)?;
+                    done();
+                    Ok::<_, RunError>(u)
+                };
+                let (unity, identified, truth) = (
+                    one(CrSource::Unity)?,
+                    one(CrSource::Identified)?,
+                    one(CrSource::True)?,
+                );
+                Ok([
+                    unity.e_max_syst_mm,
+                    identified.e_max_syst_mm,
+                    truth.e_max_syst_mm,
+                    identified.c_r,
+                ])
+            })
+            .collect::<Result<Vec<_>, RunError>>()
+    })?;
+    Ok(ratios
+        .iter()
+        .enumerate()
+        .map(|(i, &ratio)| {
+            let column = |k: usize| {
+                OverSeeds::of(&per_seed, |seed| {
+                    seed.get(i).and_then(|r| r.get(k)).copied().unwrap_or(f64::NAN)
+                })
+            };
+            let (unity, identified) = (column(0), column(1));
+            let reduction = OverSeeds::new(
+                unity
+                    .values
+                    .iter()
+                    .zip(&identified.values)
+                    .map(|(u, id)| u / id)
+                    .collect(),
+            );
+            UmbmarkOverSeeds {
+                ratio,
+                truth: column(2),
+                c_r_identified: column(3),
+                unity,
+                identified,
+                reduction,
+            }
+        })
+        .collect())
 }
 
 /// One UMBmark square; returns the true return-position error (x, y), mm.
