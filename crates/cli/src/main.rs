@@ -173,7 +173,8 @@ enum Command {
         /// Replace a non-empty --out.
         #[arg(long)]
         force: bool,
-        /// Seeds of the identifier-efficiency study (at least 2).
+        /// Seeds of every study over seeds: identifier efficiency, bias,
+        /// Table 1 with its floor, UMBmark (at least 2; the report uses 100).
         #[arg(long, default_value_t = 100)]
         seeds: u64,
     },

@@ -28,7 +28,7 @@ use crosstrack_executive::Control;
 use crate::knowledge::Knowledge;
 use crate::runner::{self, Outcome, RunError, Stack as _};
 use crate::scenario::{Scenario, ScenarioError};
-use seeded::{over_seeds, Moments, OverSeeds, Percentiles};
+use seeded::{Moments, OverSeeds, Percentiles, over_seeds};
 
 /// Fig. 5/6: one long straight run with independent proportional loops and
 /// one with cross-coupling (`C_R = 1`), from the same seed.
@@ -613,7 +613,10 @@ pub fn umbmark_over_seeds(
         .map(|(i, &ratio)| {
             let column = |k: usize| {
                 OverSeeds::of(&per_seed, |seed| {
-                    seed.get(i).and_then(|r| r.get(k)).copied().unwrap_or(f64::NAN)
+                    seed.get(i)
+                        .and_then(|r| r.get(k))
+                        .copied()
+                        .unwrap_or(f64::NAN)
                 })
             };
             let (unity, identified) = (column(0), column(1));
