@@ -13,29 +13,13 @@
 
 use std::process::ExitCode;
 
+use crosstrack_sim::experiments::seeded::{Moments, Percentiles};
 use crosstrack_sim::experiments::{UnseenRow, unseen};
 use crosstrack_sim::scenario::Scenario;
 
-fn percentile(v: &[f64], q: f64) -> f64 {
-    let mut v = v.to_vec();
-    v.sort_by(f64::total_cmp);
-    // Nearest rank: the smallest value with at least q of the data at or below it.
-    #[allow(
-        clippy::cast_possible_truncation,
-        clippy::cast_sign_loss,
-        clippy::cast_precision_loss
-    )]
-    let rank = ((q * v.len() as f64).ceil() as usize).clamp(1, v.len());
-    v[rank - 1]
-}
-
 fn spread(v: &[f64]) -> String {
-    format!(
-        "{:.1} ({:.1}–{:.1})",
-        percentile(v, 0.5),
-        percentile(v, 0.1),
-        percentile(v, 0.9)
-    )
+    let p = Percentiles::of(v);
+    format!("{:.1} ({:.1}–{:.1})", p.median, p.p10, p.p90)
 }
 
 fn main() -> ExitCode {
@@ -53,11 +37,9 @@ fn main() -> ExitCode {
         }
     };
     let z: Vec<f64> = rows.iter().filter_map(UnseenRow::z).collect();
+    let zm = Moments::of(&z);
     #[allow(clippy::cast_precision_loss)]
-    let n = z.len() as f64;
-    let mean = z.iter().sum::<f64>() / n;
-    let rms = (z.iter().map(|z| z * z).sum::<f64>() / n).sqrt();
-    let sd = (z.iter().map(|z| (z - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+    let rms = (z.iter().map(|z| z * z).sum::<f64>() / z.len() as f64).sqrt();
     let err: Vec<f64> = rows
         .iter()
         .filter_map(|r| r.c_r.map(|(c, _)| (c - r.c_r_true).powi(2)))
@@ -89,8 +71,10 @@ fn main() -> ExitCode {
         }
     );
     println!(
-        "z = (C_R − truth)/std: mean {mean:+.3} (se {:.3}), sd {sd:.3}, rms {rms:.3}",
-        sd / n.sqrt()
+        "z = (C_R − truth)/std: mean {:+.3} (se {:.3}), sd {:.3}, rms {rms:.3}",
+        zm.mean,
+        zm.se(),
+        zm.std
     );
     println!(
         "rms C_R error {:.2e}, rms reported std {:.2e} (ratio {:.2})",
@@ -98,13 +82,14 @@ fn main() -> ExitCode {
         rms_of(&std),
         rms_of(&err) / rms_of(&std)
     );
+    let ratio = Percentiles::of(&ratio);
     println!(
         "max contour error, mm, median (10th–90th): hybrid {}, true C_R and gauge {}; per-seed ratio {:.2} ({:.2}–{:.2})",
         spread(&col(|r| r.contour_mm)),
         spread(&col(|r| r.contour_floor_mm)),
-        percentile(&ratio, 0.5),
-        percentile(&ratio, 0.1),
-        percentile(&ratio, 0.9)
+        ratio.median,
+        ratio.p10,
+        ratio.p90
     );
     println!(
         "max final position error, mm: hybrid {}, true C_R and gauge {}",

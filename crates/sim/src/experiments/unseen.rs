@@ -15,10 +15,9 @@
 
 use std::vec::Vec;
 
-use rayon::prelude::*;
-
 use crosstrack_core::rand::Rng;
 
+use super::seeded::over_seeds;
 use crate::metrics::Discard;
 use crate::runner::{self, RunError};
 use crate::scenario::Scenario;
@@ -93,23 +92,17 @@ pub fn unseen(
     seeds: u64,
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<UnseenRow>, RunError> {
-    (0..seeds)
-        .into_par_iter()
-        .map(|seed| {
-            let r = unseen_row(base, seed);
-            done();
-            r
-        })
-        .collect()
+    over_seeds(seeds, |seed| {
+        let r = unseen_row(base, seed);
+        done();
+        r
+    })
 }
 
 fn unseen_row(base: &Scenario, seed: u64) -> Result<UnseenRow, RunError> {
     let hybrid = unseen_plant(base, seed);
     let plant = hybrid.plant_config()?;
-    let mut floor = hybrid.clone();
-    floor.drive.mode = "hybrid".to_string();
-    floor.drive.c_r = Some(plant.c_r_at(hybrid.drive.speed_mm_s));
-    floor.controller.gauge_mm = Some(plant.encoder_gauge_mm());
+    let floor = super::floor_scenario(&hybrid)?;
     let m = runner::run_into(&hybrid, &mut Discard)?;
     let f = runner::run_into(&floor, &mut Discard)?;
     let id = m.identification.as_ref();
