@@ -168,6 +168,13 @@ pub trait Identifier {
     fn uses_motion(&self) -> bool {
         false
     }
+
+    /// Whether the wall was straight enough for the identification's
+    /// accuracy ([`crate::wall_check`]), for identifiers that can tell
+    /// (`None`: this one cannot).
+    fn wall_check(&self) -> Option<crate::wall_check::WallCheck> {
+        None
+    }
 }
 
 /// The shared validity and freeze rules.
@@ -325,6 +332,9 @@ impl Default for Bounds {
 
 /// Either identifier, chosen at run time (a scenario file, a firmware
 /// setting) without making the supervisor generic over the choice.
+// No allocator: the out-and-back store (about 8 KiB) lives in the variant,
+// and the supervisor owns one identifier for its whole life.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, PartialEq)]
 pub enum AnyIdentifier {
     /// The paper's MRAC parallel identifier.
@@ -333,6 +343,9 @@ pub enum AnyIdentifier {
     Rls(crate::rls::Rls),
     /// The joint estimator of `C_R` and the effective gauge.
     Joint(crate::track_geometry::GeometryEstimator),
+    /// The joint estimator fed heading closures out and back along one
+    /// wall ([`crate::out_and_back`]).
+    OutAndBack(crate::out_and_back::OutAndBack),
 }
 
 impl Identifier for AnyIdentifier {
@@ -341,6 +354,7 @@ impl Identifier for AnyIdentifier {
             Self::Mrac(m) => m.update(input),
             Self::Rls(r) => r.update(input),
             Self::Joint(j) => j.update(input),
+            Self::OutAndBack(o) => o.update(input),
         }
     }
 
@@ -349,6 +363,7 @@ impl Identifier for AnyIdentifier {
             Self::Mrac(m) => m.estimate(),
             Self::Rls(r) => r.estimate(),
             Self::Joint(j) => Identifier::estimate(j),
+            Self::OutAndBack(o) => Identifier::estimate(o),
         }
     }
 
@@ -357,6 +372,7 @@ impl Identifier for AnyIdentifier {
             Self::Mrac(m) => m.reanchor(),
             Self::Rls(r) => r.reanchor(),
             Self::Joint(j) => j.reanchor(),
+            Self::OutAndBack(o) => o.reanchor(),
         }
     }
 
@@ -365,12 +381,14 @@ impl Identifier for AnyIdentifier {
             Self::Mrac(m) => m.reset(),
             Self::Rls(r) => r.reset(),
             Self::Joint(j) => j.reset(),
+            Self::OutAndBack(o) => o.reset(),
         }
     }
 
     fn observe_motion(&mut self, distance: crate::tracks::Tracks<f32>, dt: Duration) -> Result<()> {
         match self {
             Self::Joint(j) => j.observe_motion(distance, dt),
+            Self::OutAndBack(o) => o.observe_motion(distance, dt),
             Self::Mrac(_) | Self::Rls(_) => Ok(()),
         }
     }
@@ -378,6 +396,7 @@ impl Identifier for AnyIdentifier {
     fn observe_heading(&mut self, heading: Heading) -> Result<()> {
         match self {
             Self::Joint(j) => j.observe_heading(heading),
+            Self::OutAndBack(o) => o.observe_heading(heading),
             Self::Mrac(_) | Self::Rls(_) => Ok(()),
         }
     }
@@ -385,12 +404,21 @@ impl Identifier for AnyIdentifier {
     fn geometry(&self) -> Option<crate::track_geometry::GeometryEstimate> {
         match self {
             Self::Joint(j) => Some(j.estimate()),
+            Self::OutAndBack(o) => o.geometry(),
             Self::Mrac(_) | Self::Rls(_) => None,
         }
     }
 
     fn uses_motion(&self) -> bool {
-        matches!(self, Self::Joint(_))
+        matches!(self, Self::Joint(_) | Self::OutAndBack(_))
+    }
+
+    fn wall_check(&self) -> Option<crate::wall_check::WallCheck> {
+        match self {
+            Self::Joint(j) => j.wall_check(),
+            Self::OutAndBack(o) => Identifier::wall_check(o),
+            Self::Mrac(_) | Self::Rls(_) => None,
+        }
     }
 }
 

@@ -28,6 +28,7 @@ pub mod motion_error;
 pub mod mrac;
 mod num;
 pub mod orientation_model;
+pub mod out_and_back;
 pub mod rand;
 pub mod rls;
 pub mod supervisor;
@@ -35,5 +36,6 @@ pub mod time;
 pub mod track_geometry;
 pub mod tracks;
 pub mod twist;
+pub mod wall_check;
 
 pub use error::{Error, Result};

@@ -181,6 +181,11 @@ pub enum Refusal {
     /// Nothing plausible was identified (no estimate, outside `c_r_range`,
     /// or at the identifier's projection bound).
     NothingAcceptable,
+    /// The wall the sonars looked at is not straight enough for the
+    /// accuracy asked: its shape may have moved `C_R` by more than that
+    /// ([`Identifier::wall_check`], [`crate::wall_check`]). Never
+    /// overridden: the calibration would be wrong, not just uncertain.
+    WallNotStraight,
 }
 
 /// Why identification is degraded.
@@ -373,6 +378,18 @@ impl<I: Identifier> Supervisor<I> {
         &self.identifier
     }
 
+    /// The identifier, for what its protocol needs from the mission (the
+    /// leg of an out-and-back identification,
+    /// [`crate::out_and_back::OutAndBack::set_leg`]).
+    pub const fn identifier_mut(&mut self) -> &mut I {
+        &mut self.identifier
+    }
+
+    /// `true` when the identifier's wall check flags the wall.
+    fn wall_flagged(&self) -> bool {
+        self.identifier.wall_check().is_some_and(|w| w.flagged)
+    }
+
     /// The cross-coupled loop.
     #[must_use]
     pub const fn coupling(&self) -> &CrossCoupledPi {
@@ -546,7 +563,12 @@ impl<I: Identifier> Supervisor<I> {
     fn fix_with(&mut self, override_convergence: bool) -> Event {
         if self.mode != Mode::Fixed {
             self.refusal = None;
-            if self.calibration.is_none() {
+            // The wall is judged on everything seen, at the end: a
+            // calibration that converged before the shape showed is dropped.
+            if self.wall_flagged() {
+                self.calibration = None;
+                self.refusal = Some(Refusal::WallNotStraight);
+            } else if self.calibration.is_none() {
                 let estimate = self.identifier.estimate();
                 let acceptable = (estimate.updates > 0)
                     .then(|| self.acceptable(&estimate))
@@ -757,7 +779,7 @@ impl<I: Identifier> Supervisor<I> {
         };
         let r = self.config.c_r_range;
         let inside = c.c_r() > r.min && c.c_r() < r.max;
-        (inside && !estimate.at_bound).then_some(c)
+        (inside && !estimate.at_bound && !self.wall_flagged()).then_some(c)
     }
 
     fn converged(&self, now: Instant, estimate: &Estimate) -> Option<Calibration> {

@@ -635,6 +635,28 @@ impl GeometryEstimator {
         self.consecutive_rejects = 0;
     }
 
+    /// Anchors the heading reference at `heading_rad` (rad) *exactly* (no
+    /// variance), dropping the distances accumulated so far: for a heading
+    /// known by definition rather than measured — the start of a heading
+    /// closure, where the loop has not turned yet
+    /// ([`crate::out_and_back`]). The geometry and the walk's level are kept.
+    ///
+    /// # Errors
+    /// [`Error::InvalidInput`] (`heading`) when `heading_rad` is not finite;
+    /// the estimator is then unchanged.
+    pub fn anchor_exact(&mut self, heading_rad: f32) -> Result<()> {
+        crate::num::finite_input(heading_rad, "heading")?;
+        for h in &mut self.hypotheses {
+            let [_, _, _, gg, gh, hh] = h.p;
+            h.theta = heading_rad;
+            h.p = [0.0, 0.0, 0.0, gg, gh, hh];
+        }
+        self.anchored = true;
+        self.clear_pending();
+        self.consecutive_rejects = 0;
+        Ok(())
+    }
+
     /// Back to the prior.
     pub fn reset(&mut self) {
         if let Ok(fresh) = Self::new(self.config) {
@@ -899,7 +921,25 @@ impl Identifier for GeometryEstimator {
     fn uses_motion(&self) -> bool {
         true
     }
+
+    /// Along the wall only structure beyond the noise model shows: the
+    /// innovations' mean normalised square against
+    /// [`crate::wall_check::residual_limit`] (a curvature is the `C_R`
+    /// signal itself and is not bounded).
+    fn wall_check(&self) -> Option<crate::wall_check::WallCheck> {
+        let e = GeometryEstimator::estimate(self);
+        Some(crate::wall_check::along(
+            e.nis_mean,
+            e.updates,
+            WALL_BIAS_FRACTION * e.c_r_std,
+        ))
+    }
 }
+
+/// The accuracy asked of an identification against the wall, as a fraction
+/// of its own `std(C_R)` (dimensionless): a wall that can bias `C_R` by
+/// more is flagged ([`crate::wall_check`]).
+pub const WALL_BIAS_FRACTION: f32 = 0.3;
 
 #[cfg(test)]
 mod tests {

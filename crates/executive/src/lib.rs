@@ -625,6 +625,31 @@ where
         errors
     }
 
+    /// Turns the sonar estimator to a pair looking at `side` of the body
+    /// (the same mounting, mirrored): after a turn that put the wall on the
+    /// robot's other side, with the pair facing it (a second pair, or the
+    /// same one turned). The estimator starts afresh (tracks, heading and
+    /// counters).
+    ///
+    /// # Errors
+    /// [`ExecError::Control`] if the mirrored configuration is refused (it
+    /// never is for a configuration the estimator accepted); nothing changes.
+    pub fn set_sonar_side(&mut self, side: crosstrack_sonar::WallSide) -> Result<(), ExecError> {
+        let mut config = *self.estimator.config();
+        config.mounting.wall_side = side;
+        self.estimator = TwinSonar::new(config).map_err(|_| {
+            ExecError::Control(crosstrack_core::Error::InvalidParameter("sonar.mounting"))
+        })?;
+        self.stuck = [Repeats::new(self.config.stuck_repeats); 2];
+        Ok(())
+    }
+
+    /// The sonar estimator.
+    #[must_use]
+    pub const fn sonar_estimator(&self) -> &TwinSonar {
+        &self.estimator
+    }
+
     /// Emergency stop: the command drops to zero at once and both drives go
     /// idle; the robot does not move again until a new target.
     ///

@@ -144,6 +144,13 @@ impl<'c, T: Read + Write + 'c> Stack for BridgedStack<'c, T> {
         ))
     }
 
+    /// Not emulated: the protocol cannot turn the emulator's sonars.
+    fn set_sonar_facing(&self, _side: crosstrack_sonar::WallSide) -> Result<(), RunError> {
+        Err(RunError::Link(
+            "identify.protocol = \"out_and_back\" is not emulated over the bridge".to_string(),
+        ))
+    }
+
     fn sonar(&self) -> Link<'c, T> {
         Shared::new(self.client)
     }

@@ -42,6 +42,11 @@ pub struct Metrics {
     pub gauge_identified_mm: Option<f64>,
     /// Its standard deviation, mm.
     pub gauge_identified_std_mm: Option<f64>,
+    /// Whether the identification's wall check flagged the wall as not
+    /// straight enough for the accuracy asked (`false` also when there was
+    /// no check: no identification, or an identifier of `B_p`);
+    /// `identification.wall` has the detail. A flagged wall stores nothing.
+    pub wall_flagged: bool,
     /// The `C_R` the straight runs used.
     pub c_r_used: f64,
     /// The identification phase, when there was one.
@@ -244,9 +249,58 @@ pub struct IdentificationMetrics {
     pub usable: bool,
     /// Why the supervisor applied nothing at the end of the phase:
     /// `"not_converged"` (an estimate that never met the convergence
-    /// condition, refused), `"nothing_acceptable"`, or `null` (a
-    /// calibration was applied).
+    /// condition, refused), `"nothing_acceptable"`, `"wall_not_straight"`
+    /// (the wall check flagged the wall: `wall`), or `null` (a calibration
+    /// was applied).
     pub refused: Option<&'static str>,
+    /// `"along"` or `"out_and_back"`.
+    pub protocol: String,
+    /// The wall check at the end of the phase (`null` for the identifiers
+    /// of `B_p`, which have none).
+    pub wall: Option<WallMetrics>,
+}
+
+/// `identification.wall`: whether the wall was straight enough
+/// (`crosstrack_core::wall_check`).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WallMetrics {
+    /// The wall is not straight enough for the accuracy asked; nothing was
+    /// stored (`refused` is `"wall_not_straight"`).
+    pub flagged: bool,
+    /// Bound on the `C_R` error the wall's shape can have caused
+    /// (out and back; `null` along the wall, where a curvature is
+    /// indistinguishable from the `C_R` signal).
+    pub bias_bound_c_r: Option<f64>,
+    /// The accuracy asked for, as a `C_R` tolerance.
+    pub tolerance_c_r: f64,
+    /// The wall's mean curvature from its measured profile, 1/mm (out and
+    /// back; positive turning counter-clockwise along the outbound leg).
+    pub curvature_per_mm: Option<f64>,
+    /// The sag of that curvature over the span measured, mm.
+    pub sag_mm: Option<f64>,
+    /// Mean normalised square of the residuals the test judged (headings
+    /// along the wall, closures out and back).
+    pub residual_nis: f64,
+    /// Its limit: above it the residuals have structure the noise model
+    /// does not explain.
+    pub residual_limit: f64,
+    /// Headings (along) or closures (out and back) the check used.
+    pub samples: u32,
+}
+
+impl From<crosstrack_core::wall_check::WallCheck> for WallMetrics {
+    fn from(w: crosstrack_core::wall_check::WallCheck) -> Self {
+        Self {
+            flagged: w.flagged,
+            bias_bound_c_r: w.bias_bound_c_r.map(f64::from),
+            tolerance_c_r: f64::from(w.tolerance_c_r),
+            curvature_per_mm: w.curvature_per_mm.map(f64::from),
+            sag_mm: w.sag_mm.map(f64::from),
+            residual_nis: f64::from(w.residual_nis),
+            residual_limit: f64::from(w.residual_limit),
+            samples: w.samples,
+        }
+    }
 }
 
 /// One straight run.

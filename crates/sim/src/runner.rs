@@ -33,6 +33,7 @@ use crosstrack_core::identifier::AnyIdentifier;
 use crosstrack_core::independent::IndependentP;
 use crosstrack_core::motion_error::{Path, decompose};
 use crosstrack_core::mrac::Mrac;
+use crosstrack_core::out_and_back::{Leg, OutAndBack, OutAndBackConfig};
 use crosstrack_core::rls::Rls;
 use crosstrack_core::supervisor::{Event, Mode, Refusal, Supervisor};
 use crosstrack_core::time::{Duration, Instant};
@@ -40,7 +41,7 @@ use crosstrack_core::track_geometry::{EstimatorConfig, GeometryEstimator};
 use crosstrack_core::tracks::Tracks;
 use crosstrack_executive::{Control, ExecError, Executive, Report};
 use crosstrack_faults::Schedule;
-use crosstrack_sonar::TwinSonar;
+use crosstrack_sonar::{TwinSonar, WallSide};
 
 use crosstrack_hal::orientation::{HeadingSensor, NoHeading, OrientationSensor};
 use crosstrack_hal::track_drive::TrackDrive;
@@ -50,12 +51,12 @@ use crate::knowledge::{self, Knowledge};
 use crate::memory::Memory;
 use crate::metrics::{
     ControllerModel, FaultMetrics, IdentificationMetrics, InjectedFaults, Metrics,
-    Phase as TracePhase, RunMetrics, Summary, TraceRow,
+    Phase as TracePhase, RunMetrics, Summary, TraceRow, WallMetrics,
 };
 use crate::plant::{Plant, Truth};
 use crate::pwm::{ImuHandle, PwmHandle, PwmStack};
 use crate::register::{HctlLoop, RegisterDrive, RegisterStack};
-use crate::scenario::{DriveMode, IdentifierKind, Scenario, ScenarioError, StackLevel};
+use crate::scenario::{DriveMode, IdentifierKind, Protocol, Scenario, ScenarioError, StackLevel};
 
 /// Why a run failed.
 #[derive(Debug, Clone, PartialEq)]
@@ -147,6 +148,18 @@ pub(crate) trait Stack {
     /// A brown-out: the controller and the drive chips lose power; the
     /// motors get no command until the drives are started again.
     fn brown_out(&self) -> Result<(), RunError>;
+
+    /// Turns the sonar pair to look at `side` of the body.
+    fn set_sonar_facing(&self, side: WallSide) -> Result<(), RunError>;
+}
+
+/// Turns the sonars of a plant behind a `RefCell`.
+fn face(plant: &RefCell<Plant>, side: WallSide) -> Result<(), RunError> {
+    plant
+        .try_borrow_mut()
+        .map_err(|_| RunError::Executive("the plant is in use".to_string()))?
+        .set_sonar_facing(side);
+    Ok(())
 }
 
 /// The truth of a plant behind a `RefCell`.
@@ -180,6 +193,11 @@ impl Functional {
 
 impl Stack for Functional {
     type Drive<'a> = SimDrive<'a>;
+
+    fn set_sonar_facing(&self, side: WallSide) -> Result<(), RunError> {
+        face(&self.0, side)
+    }
+
     type Sonar<'a> = SimSonar<'a>;
     type Heading<'a> = NoHeading;
 
@@ -221,6 +239,11 @@ impl Stack for Functional {
 
 impl Stack for RegisterStack {
     type Drive<'a> = RegisterDrive<'a>;
+
+    fn set_sonar_facing(&self, side: WallSide) -> Result<(), RunError> {
+        face(self.plant(), side)
+    }
+
     type Sonar<'a> = SimSonar<'a>;
     type Heading<'a> = NoHeading;
 
@@ -264,6 +287,11 @@ impl Stack for RegisterStack {
 
 impl Stack for PwmStack {
     type Drive<'a> = PwmHandle<'a>;
+
+    fn set_sonar_facing(&self, side: WallSide) -> Result<(), RunError> {
+        face(self.plant(), side)
+    }
+
     type Sonar<'a> = SimSonar<'a>;
     type Heading<'a> = ImuHandle<'a>;
 
@@ -377,6 +405,14 @@ fn identifier(s: &Scenario, know: &Knowledge) -> Result<AnyIdentifier, ScenarioE
     Ok(match s.identifier_kind()? {
         // The controller's nominal gauge is what the encoder distances are
         // referred to; the estimator finds the effective one.
+        IdentifierKind::Joint if s.protocol()? == Protocol::OutAndBack => {
+            let mut config = OutAndBackConfig::new(know.model.gauge_mm);
+            config.pair_offset_mm = s.plant_config()?.sonar.mounting.longitudinal_offset_mm;
+            config.max_bias_c_r = s.identify.wall_tolerance_c_r;
+            AnyIdentifier::OutAndBack(
+                OutAndBack::new(config).map_err(|e| invalid_config("identify", &e))?,
+            )
+        }
         IdentifierKind::Joint => AnyIdentifier::Joint(
             GeometryEstimator::new(EstimatorConfig::new(know.model.gauge_mm))
                 .map_err(|e| invalid_config("identify", &e))?,
@@ -745,6 +781,10 @@ fn metrics(
         c_r_identified_std: calibration.and_then(|c| c.c_r_std).map(f64::from),
         gauge_identified_mm: calibration.and_then(|c| c.gauge_mm).map(f64::from),
         gauge_identified_std_mm: calibration.and_then(|c| c.gauge_std_mm).map(f64::from),
+        wall_flagged: identification
+            .as_ref()
+            .and_then(|i| i.wall)
+            .is_some_and(|w| w.flagged),
         c_r_used,
         identification,
         runs,
@@ -853,25 +893,98 @@ pub(crate) fn identification_phase<S: Stack>(
     }
     let start = clock.secs();
     let weave = f64::from(s.weave_mm_s()?);
-    while clock.secs() - start < f64::from(id.duration_s) {
+    let protocol = s.protocol()?;
+    let side = s.plant_config()?.sonar.mounting.wall_side;
+    let mut stage = Stage::Out;
+    let mut turned_rad = 0.0_f32;
+    let gauge = know.model.gauge_mm;
+    while stage != Stage::Done {
         let t = clock.secs() - start;
         let v = f64::from(id.base_mm_s)
             + f64::from(id.amplitude_mm_s)
                 * (std::f64::consts::TAU * t / f64::from(id.period_s)).sin();
         let w = weave * (std::f64::consts::TAU * t / f64::from(id.weave_period_s)).sin();
+        let turn = id.turn_mm_s;
         #[allow(clippy::cast_possible_truncation)]
-        exec.set_target(clock.now, Tracks::new((v - w) as f32, (v + w) as f32))?;
+        let target = match stage {
+            Stage::Out => Tracks::new((v - w) as f32, (v + w) as f32),
+            Stage::Turn => Tracks::new(-turn, turn),
+            Stage::Align => Tracks::new(-0.2 * turn, 0.2 * turn),
+            Stage::Back => Tracks::both(v as f32),
+            Stage::Settle | Stage::Stop | Stage::Done => Tracks::both(0.0),
+        };
+        exec.set_target(clock.now, target)?;
         let report = exec.tick(clock.now)?;
         if let Some(Event::Converged(_)) = report.supervisor.and_then(|s| s.event) {
             converged_at = Some(t);
         }
         let truth = stack.truth()?;
-        let heading_deg = f64::from(truth.pose.heading_wrapped_rad().to_degrees());
-        max_err = max_err.max(heading_deg.abs());
-        if t >= 10.0 {
-            sum_err += heading_deg.abs();
-            n_err = n_err.saturating_add(1); // a tick count: cannot reach u32::MAX
+        // Relative to the leg's direction: back along the wall is π.
+        let leg_rad = if matches!(stage, Stage::Back | Stage::Stop) {
+            std::f32::consts::PI
+        } else {
+            0.0
+        };
+        let heading_deg = f64::from(
+            crosstrack_core::dead_reckoning::Pose {
+                theta_rad: truth.pose.theta_rad - leg_rad,
+                ..truth.pose
+            }
+            .heading_wrapped_rad()
+            .to_degrees(),
+        );
+        if matches!(stage, Stage::Out | Stage::Back) {
+            max_err = max_err.max(heading_deg.abs());
+            if t >= 10.0 {
+                sum_err += heading_deg.abs();
+                n_err = n_err.saturating_add(1); // a tick count: cannot reach u32::MAX
+            }
         }
+        turned_rad += report.travelled_mm.difference() / gauge;
+        let still = report.measured_mm_s.max_abs() < 0.5 && report.command_mm_s.max_abs() < 0.5;
+        let out_done = t >= f64::from(id.duration_s);
+        stage = match (protocol, stage) {
+            (Protocol::Along, _) if out_done => Stage::Done,
+            (Protocol::OutAndBack, Stage::Out) if out_done => {
+                // Blind while turning; then the pair looks at the wall from
+                // the body's other side.
+                set_leg(&mut exec, Leg::Turn);
+                stack.set_sonar_facing(opposite(side))?;
+                exec.set_sonar_side(opposite(side))?;
+                turned_rad = 0.0;
+                Stage::Turn
+            }
+            // The nominal rotation under-reads the true one by the unknown
+            // gauge ratio (up to 1.6 on tracks): fast to 0.9π by the
+            // encoders, then slowly until the sonars see the wall parallel.
+            (_, Stage::Turn) if turned_rad >= 0.9 * std::f32::consts::PI => Stage::Align,
+            (_, Stage::Align)
+                if report.orientation.is_some_and(|o| o.heading.rad >= 0.0)
+                    || turned_rad > 1.8 * std::f32::consts::PI =>
+            {
+                Stage::Settle
+            }
+            (_, Stage::Settle) if still => {
+                set_leg(&mut exec, Leg::Back);
+                Stage::Back
+            }
+            (_, Stage::Back) => {
+                let speed = f64::from(truth.ground_speed_mm_s.mean());
+                let braking = speed * speed / (2.0 * f64::from(s.drive.accel_mm_s2));
+                let left = along_mm(&exec).map_or(0.0, f64::from);
+                // Back at the start, or as long again as the way out.
+                if left <= braking || t > 3.0 * f64::from(id.duration_s) + 120.0 {
+                    Stage::Stop
+                } else {
+                    Stage::Back
+                }
+            }
+            (_, Stage::Stop) if still => {
+                set_leg(&mut exec, Leg::Turn);
+                Stage::Done
+            }
+            (_, other) => other,
+        };
         let along = truth.pose.x_mm;
         trace.extend(Some(row(
             know,
@@ -892,6 +1005,12 @@ pub(crate) fn identification_phase<S: Stack>(
         ));
     };
     let updates = crosstrack_core::identifier::Identifier::estimate(sup.identifier()).updates;
+    let wall = crosstrack_core::identifier::Identifier::wall_check(sup.identifier());
+    // Out and back lasts as long as the way back takes.
+    let phase_s = match protocol {
+        Protocol::Along => f64::from(id.duration_s),
+        Protocol::OutAndBack => clock.secs() - start,
+    };
     // The paper's procedure applies the identifier's final estimate,
     // converged or not; the joint estimator's unconverged estimate is
     // refused unless the scenario asks for it ([identify] apply_unconverged).
@@ -931,7 +1050,7 @@ pub(crate) fn identification_phase<S: Stack>(
         (
             IdentificationMetrics {
                 identifier: s.identify.identifier.clone(),
-                duration_s: f64::from(id.duration_s),
+                duration_s: phase_s,
                 converged_at_s: converged_at,
                 updates,
                 max_abs_orientation_error_deg: max_err,
@@ -943,13 +1062,77 @@ pub(crate) fn identification_phase<S: Stack>(
                 usable: usable.is_some(),
                 refused: refused.map(|r| match r {
                     Refusal::NotConverged => "not_converged",
+                    Refusal::WallNotStraight => "wall_not_straight",
                     _ => "nothing_acceptable",
                 }),
+                protocol: s.identify.protocol.clone(),
+                wall: wall.map(WallMetrics::from),
             },
             calibration,
         ),
         faults,
     ))
+}
+
+/// Where the identification manoeuvre is.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stage {
+    /// Along the wall (the whole of the `along` protocol).
+    Out,
+    /// Turning on the spot, fast, by the encoders.
+    Turn,
+    /// Turning slowly until the sonars see the wall parallel.
+    Align,
+    /// Stopping the turn.
+    Settle,
+    /// Back along the wall.
+    Back,
+    /// Stopping at the start.
+    Stop,
+    /// The manoeuvre is over.
+    Done,
+}
+
+/// The other side of the body.
+const fn opposite(side: WallSide) -> WallSide {
+    match side {
+        WallSide::Left => WallSide::Right,
+        WallSide::Right => WallSide::Left,
+    }
+}
+
+/// Tells an out-and-back identifier the mission's leg (other identifiers
+/// have none).
+fn set_leg<L, R, O, H>(exec: &mut Executive<L, R, O, AnyIdentifier, H>, leg: Leg)
+where
+    L: TrackDrive,
+    R: TrackDrive,
+    O: OrientationSensor,
+    H: HeadingSensor,
+{
+    if let Control::Hybrid(sup) = exec.control_mut()
+        && let AnyIdentifier::OutAndBack(o) = sup.identifier_mut()
+    {
+        o.set_leg(leg);
+    }
+}
+
+/// How far along the wall an out-and-back identifier's encoders put the
+/// robot, mm.
+fn along_mm<L, R, O, H>(exec: &Executive<L, R, O, AnyIdentifier, H>) -> Option<f32>
+where
+    L: TrackDrive,
+    R: TrackDrive,
+    O: OrientationSensor,
+    H: HeadingSensor,
+{
+    match exec.control() {
+        Control::Hybrid(sup) => match sup.identifier() {
+            AnyIdentifier::OutAndBack(o) => Some(o.along_mm()),
+            _ => None,
+        },
+        Control::Independent(_) => None,
+    }
 }
 
 /// The controller of a straight run with `C_R = c_r`.

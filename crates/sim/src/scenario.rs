@@ -475,7 +475,8 @@ pub struct IdentifySection {
     /// `∓ weave_mm_s·sin(2πt/weave_period_s)` apart about their common
     /// speed, so that the heading swings (±3° on the paper's robot at 8 mm/s)
     /// and the gauge is excited as well as `C_R`, mm/s. Default: 8 for
-    /// `"joint"`, 0 (the paper's straight run) for `"mrac"` and `"rls"`,
+    /// `"joint"` along the wall (0 out and back: the turn excites the
+    /// gauge), 0 (the paper's straight run) for `"mrac"` and `"rls"`,
     /// which describe straight driving only.
     pub weave_mm_s: Option<f32>,
     /// Period of the weave, s.
@@ -487,6 +488,22 @@ pub struct IdentifySection {
     /// `"mrac"` and `"rls"` (the paper's procedure applies the final
     /// estimate).
     pub apply_unconverged: Option<bool>,
+    /// The identification manoeuvre: `"along"` (the default: the paper's
+    /// run along the wall, `duration_s` long) or `"out_and_back"` (needs
+    /// `"joint"`: `duration_s` out along the wall, a spot turn of π, and
+    /// back to the start along the same wall with the sonars facing the
+    /// body's other side; heading closures cancel the wall's shape,
+    /// `crosstrack_core::out_and_back`).
+    pub protocol: String,
+    /// Track speed of the out-and-back protocol's spot turn, mm/s (the last
+    /// 0.1·π of it at a fifth of this, until the sonars see the wall
+    /// parallel again).
+    pub turn_mm_s: f32,
+    /// The accuracy asked of the identification against the wall, as an
+    /// absolute `C_R` tolerance: a wall whose shape may bias `C_R` by more
+    /// is flagged and nothing is stored (`None`: 0.3 of the identifier's own
+    /// std).
+    pub wall_tolerance_c_r: Option<f32>,
     /// MRAC model gain `k`, 1/s.
     pub mrac_k: f32,
     /// MRAC normalised adaptation rate `γ`, 1/s (ignored when `mrac_k1` is set).
@@ -534,6 +551,9 @@ impl Default for IdentifySection {
             weave_mm_s: None,
             weave_period_s: 16.0,
             apply_unconverged: None,
+            protocol: "along".to_string(),
+            turn_mm_s: 100.0,
+            wall_tolerance_c_r: None,
             mrac_k: m.k_per_s,
             mrac_gamma: gamma,
             mrac_k1: None,
@@ -676,6 +696,15 @@ pub enum DriveGains {
     Fitted,
     /// The plant's own.
     Plant,
+}
+
+/// The manoeuvres of `[identify] protocol`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Protocol {
+    /// Along the wall (the paper's).
+    Along,
+    /// Out along the wall, a spot turn, back along it.
+    OutAndBack,
 }
 
 /// The identifiers of `[identify] identifier`.
@@ -934,6 +963,11 @@ impl Scenario {
         self.identifier_kind()?;
         self.weave_mm_s()?;
         self.apply_unconverged()?;
+        self.protocol()?;
+        positive("identify.turn_mm_s", self.identify.turn_mm_s)?;
+        if let Some(t) = self.identify.wall_tolerance_c_r {
+            positive("identify.wall_tolerance_c_r", t)?;
+        }
         self.mrac_config()?;
         self.rls_config()?;
         self.supervisor_config()?;
@@ -1159,6 +1193,30 @@ impl Scenario {
         }
     }
 
+    /// `[identify] protocol`.
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for an unknown protocol, or out and back
+    /// with an identifier other than `"joint"` (the closures feed the joint
+    /// estimator).
+    pub fn protocol(&self) -> Result<Protocol, ScenarioError> {
+        match self.identify.protocol.as_str() {
+            "along" => Ok(Protocol::Along),
+            "out_and_back" if self.identifier_kind()? == IdentifierKind::Joint => {
+                Ok(Protocol::OutAndBack)
+            }
+            "out_and_back" => Err(invalid(
+                "identify.protocol",
+                "out_and_back closes heading loops for the joint estimator: \
+                 it needs identifier = \"joint\"",
+            )),
+            other => Err(invalid(
+                "identify.protocol",
+                format!("unknown protocol `{other}` (expected `along` or `out_and_back`)"),
+            )),
+        }
+    }
+
     /// The identification run's weave amplitude, mm/s (`[identify]
     /// weave_mm_s`, or its default for the identifier).
     ///
@@ -1168,11 +1226,15 @@ impl Scenario {
     pub fn weave_mm_s(&self) -> Result<f32, ScenarioError> {
         let kind = self.identifier_kind()?;
         match self.identify.weave_mm_s {
-            None => Ok(if kind == IdentifierKind::Joint {
-                8.0
-            } else {
-                0.0
-            }),
+            // Out and back needs no weave (the turn shows the gauge), and
+            // one would move the beams' wall points apart between the legs.
+            None => Ok(
+                if kind == IdentifierKind::Joint && self.protocol()? == Protocol::Along {
+                    8.0
+                } else {
+                    0.0
+                },
+            ),
             Some(w) if !(w.is_finite() && w >= 0.0) => Err(invalid(
                 "identify.weave_mm_s",
                 "must be a finite amplitude >= 0",

@@ -577,7 +577,7 @@ pub const KEYS: &[Key] = &[
         "identify.weave_mm_s",
         "mm/s",
         closed(0.0, 1000.0),
-        "Weave: the tracks commanded `∓ weave_mm_s·sin(2πt/weave_period_s)` apart, so the heading swings and the gauge is excited. Default 8 for `joint`, 0 for `mrac` and `rls` (which need a straight run).",
+        "Weave: the tracks commanded `∓ weave_mm_s·sin(2πt/weave_period_s)` apart, so the heading swings and the gauge is excited. Default 8 for `joint` along the wall (0 out and back, where the turn excites the gauge), 0 for `mrac` and `rls` (which need a straight run).",
     ),
     key(
         "identify.weave_period_s",
@@ -590,6 +590,24 @@ pub const KEYS: &[Key] = &[
         "",
         Range::Bool,
         "Apply an estimate that never converged at the end of identification. Default `false` for `joint` (refused, with the reason), `true` for `mrac` and `rls` (the paper's procedure).",
+    ),
+    key(
+        "identify.protocol",
+        "",
+        Range::OneOf(&["along", "out_and_back"]),
+        "`\"along\"`: the paper's run along the wall, `duration_s` long. `\"out_and_back\"` (needs `joint`): `duration_s` out along the wall, a spot turn of π, back to the start along the same wall with the sonars facing the body's other side; heading closures cancel the wall's shape, and the wall's profile (the legs' sum) bounds what is left. Needs one wall seen from both sides at the same points (see docs/design.md).",
+    ),
+    key(
+        "identify.turn_mm_s",
+        "mm/s",
+        closed(1.0, 2000.0),
+        "Track speed of the out-and-back spot turn (its last 0.1·π at a fifth of it, until the sonars see the wall parallel again).",
+    ),
+    key(
+        "identify.wall_tolerance_c_r",
+        "",
+        closed(1e-6, 0.1),
+        "Accuracy asked of the identification against the wall, as an absolute `C_R` tolerance: a wall whose shape may bias `C_R` by more is flagged (`wall_flagged`) and nothing is stored. Absent: 0.3 of the identifier's own std.",
     ),
     key(
         "identify.mrac_k",
