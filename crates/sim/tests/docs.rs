@@ -86,10 +86,11 @@ fn the_listed_options_are_the_accepted_ones() {
         };
         let (section, name) = k.path.rsplit_once('.').unwrap();
         // Options that need another key: the IMU is simulated at level pwm.
-        let needs = if k.path == "stack.heading" {
-            "level = \"pwm\"\n"
-        } else {
-            ""
+        // Out and back, for the joint estimator.
+        let needs = match k.path {
+            "stack.heading" => "level = \"pwm\"\n",
+            "identify.protocol" => "identifier = \"joint\"\n",
+            _ => "",
         };
         for o in options {
             let text = format!("[{section}]\n{needs}{name} = \"{o}\"\n");
