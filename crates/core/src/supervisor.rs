@@ -19,14 +19,14 @@
 //! |---|---|---|---|
 //! | start | no stored calibration ([`Supervisor::identifying`]) | Identifying | — |
 //! | start | a stored calibration ([`Supervisor::fixed`]) | Fixed | — |
-//! | Identifying | identified for at least `min_identification`, the estimate has a spread, `std(C_R) ≤ c_r_tolerance` (and, for an identifier of the gauge, `std(gauge) ≤ gauge_rel_tolerance·gauge`), `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
+//! | Identifying | identified for at least `min_identification`, the wall not flagged, the estimate has a spread, `std(C_R) ≤ c_r_tolerance` (and, for an identifier of the gauge, `std(gauge) ≤ gauge_rel_tolerance·gauge`), `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
 //! | Identifying | no usable heading for `degrade_after` | Degraded(NoOrientationData) | [`Event::Degraded`] |
 //! | Identifying | identifying for longer than `max_identification` | Degraded(NotConverged) | [`Event::Degraded`] |
 //! | Degraded(NoOrientationData) | a usable heading arrives | Identifying (the identifier re-anchors; its estimate is kept) | [`Event::Resumed`] |
 //! | Degraded(NotConverged) | the convergence condition becomes true | Converged | [`Event::Converged`] |
 //! | Converged | each tick: the acceptable estimate refines the calibration | Converged | — |
 //! | Converged | `refine_for` elapsed, or no usable heading for `degrade_after` (the wall ended) | Fixed with the calibration | [`Event::Fixed`] |
-//! | any but Fixed | [`Supervisor::fix`] | Fixed: the converged calibration, else `C⁰` kept and the [`Refusal`] said | [`Event::Fixed`] |
+//! | any but Fixed | [`Supervisor::fix`] | Fixed: the converged calibration, else `C⁰` kept and the [`Refusal`] said; a wall the identifier's check flags ([`Identifier::wall_check`]) keeps `C⁰` whatever converged ([`Refusal::WallNotStraight`]) | [`Event::Fixed`] |
 //! | any but Fixed | [`Supervisor::fix_unconverged`] (the caller's override) | Fixed: the converged calibration, else the current estimate if acceptable apart from its spread, else `C⁰` | [`Event::Fixed`] |
 //! | Fixed | [`Supervisor::restart_identification`] | Identifying with `C⁰` = the gains in force | — |
 //!

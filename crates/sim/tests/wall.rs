@@ -116,7 +116,11 @@ fn a_wall_beyond_the_threshold_is_flagged_and_nothing_is_stored() {
     assert_eq!(id.refused, Some("wall_not_straight"));
     assert!(!id.usable);
     assert_eq!(m.c_r_identified, None);
-    assert_eq!(m.c_r_used.to_bits(), 1.0_f64.to_bits(), "C_R = 1 in the runs");
+    assert_eq!(
+        m.c_r_used.to_bits(),
+        1.0_f64.to_bits(),
+        "C_R = 1 in the runs"
+    );
 }
 
 /// Out and back needs the joint estimator, and an unknown protocol is
