@@ -650,3 +650,107 @@ impl Identifier for OutAndBack {
         Some(OutAndBack::wall_check(self))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rand::Rng;
+    use crate::track_geometry::Geometry;
+
+    const B: f32 = 600.0;
+
+    /// A robot of `truth` drives 1.2 m out along a wall of radius `r_mm`
+    /// (tangent `α = x/R`), turns on the spot by π and drives back; the
+    /// sonars read `ψ − α(x)` (`− π` on the return) with 1e-3 rad of noise.
+    fn drive(truth: Geometry, r_mm: f32, seed: u64) -> OutAndBack {
+        let mut o = OutAndBack::new(OutAndBackConfig::new(B)).unwrap();
+        let mut rng = Rng::new(seed);
+        let dt = Duration::from_millis(80);
+        let (mut psi, mut x) = (0.0_f32, 0.0_f32);
+        let mut sense = |o: &mut OutAndBack, psi: f32, x: f32, back: bool| {
+            let turn = if back { core::f32::consts::PI } else { 0.0 };
+            let rad = psi - turn - x / r_mm + 1e-3 * rng.normal();
+            o.observe_heading(Heading { rad, std_rad: 1e-3 }).unwrap();
+        };
+        for _ in 0..750 {
+            let d = Tracks::both(1.6);
+            psi += truth.heading_increment_rad(d, B);
+            x += 1.6;
+            o.observe_motion(d, dt).unwrap();
+            sense(&mut o, psi, x, false);
+        }
+        o.set_leg(Leg::Turn);
+        // π of nominal rotation per (gauge ratio), in 200 steps.
+        let step = core::f32::consts::PI * truth.gauge_mm / B * B / 2.0 / 200.0;
+        for _ in 0..200 {
+            let d = Tracks::new(-step, step);
+            psi += truth.heading_increment_rad(d, B);
+            o.observe_motion(d, dt).unwrap();
+        }
+        o.set_leg(Leg::Back);
+        for _ in 0..750 {
+            let d = Tracks::both(1.6);
+            psi += truth.heading_increment_rad(d, B);
+            x -= 1.6;
+            o.observe_motion(d, dt).unwrap();
+            sense(&mut o, psi, x, true);
+        }
+        o.set_leg(Leg::Turn);
+        o
+    }
+
+    /// On a wall of 60 m radius (3 mm of sag over the 1.2 m driven, which
+    /// would bias a run along it by `−b/R` = −1.1e-2), the closures find
+    /// `C_R` and the gauge within three of their standard deviations, the
+    /// profile's curvature is `1/R`, and the estimate is the straight
+    /// wall's to a tenth of its std (the same noise draws).
+    #[test]
+    fn closures_cancel_a_curved_wall() {
+        let truth = Geometry {
+            c_r: 1.003,
+            gauge_mm: 660.0,
+        };
+        for seed in 1..4 {
+            let curved = drive(truth, 6.0e4, seed);
+            let straight = drive(truth, f32::INFINITY, seed);
+            let (e, s) = (
+                curved.estimator().estimate(),
+                straight.estimator().estimate(),
+            );
+            assert!(curved.closures() > 50, "{}", curved.closures());
+            assert!((e.geometry.c_r - 1.003).abs() < 3.0 * e.c_r_std, "{e:?}");
+            assert!(
+                (e.geometry.gauge_mm - 660.0).abs() < 3.0 * e.gauge_std_mm,
+                "{e:?}"
+            );
+            assert!((e.geometry.c_r - s.geometry.c_r).abs() < 0.1 * e.c_r_std);
+            let w = curved.wall_check();
+            let k = w.curvature_per_mm.unwrap();
+            assert!((k * 6.0e4 - 1.0).abs() < 0.1, "{w:?}");
+            assert!(!straight.wall_check().flagged);
+        }
+    }
+
+    #[test]
+    fn bad_configurations_and_inputs_are_refused() {
+        let mut c = OutAndBackConfig::new(B);
+        c.bin_mm = 0.0;
+        assert_eq!(
+            OutAndBack::new(c).unwrap_err(),
+            Error::InvalidParameter("bin_mm")
+        );
+        let mut o = OutAndBack::new(OutAndBackConfig::new(B)).unwrap();
+        let fresh = o.clone();
+        assert_eq!(
+            o.observe_motion(Tracks::new(f32::NAN, 0.0), Duration::ZERO),
+            Err(Error::InvalidInput("distance"))
+        );
+        o.observe_heading(Heading {
+            rad: f32::NAN,
+            std_rad: 1e-3,
+        })
+        .unwrap();
+        assert_eq!(o.ignored(), 1);
+        assert_eq!(o.estimator(), fresh.estimator());
+    }
+}
