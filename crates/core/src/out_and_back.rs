@@ -613,14 +613,7 @@ impl Identifier for OutAndBack {
     }
 
     fn observe_motion(&mut self, distance: Tracks<f32>, dt: Duration) -> Result<()> {
-        bounded_input(distance.left, MAX_ADVANCE_MM, "distance")?;
-        bounded_input(distance.right, MAX_ADVANCE_MM, "distance")?;
-        if dt > MAX_ADVANCE {
-            return Err(Error::InvalidTimeStep {
-                dt_us: dt.as_micros(),
-                max_us: MAX_ADVANCE.as_micros(),
-            });
-        }
+        crate::track_geometry::check_advance(distance, dt)?;
         let b_n = self.config.estimator.nominal_gauge_mm;
         self.at.a += distance.difference() / b_n;
         self.at.c += distance.sum() / b_n;

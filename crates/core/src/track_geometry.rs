@@ -127,6 +127,20 @@ pub const MAX_ADVANCE_MM: f32 = 1e6;
 /// Longest time one [`GeometryEstimator::advance`] call may span (1 h).
 pub const MAX_ADVANCE: Duration = Duration::from_secs(3600);
 
+/// Checks one interval's encoder distances `d` (mm) and span `dt` against
+/// [`MAX_ADVANCE_MM`] and [`MAX_ADVANCE`].
+pub(crate) fn check_advance(d: Tracks<f32>, dt: Duration) -> Result<()> {
+    bounded_input(d.left, MAX_ADVANCE_MM, "distance")?;
+    bounded_input(d.right, MAX_ADVANCE_MM, "distance")?;
+    if dt > MAX_ADVANCE {
+        return Err(Error::InvalidTimeStep {
+            dt_us: dt.as_micros(),
+            max_us: MAX_ADVANCE.as_micros(),
+        });
+    }
+    Ok(())
+}
+
 /// The geometry the odometry needs beyond the nominal values.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Geometry {
@@ -603,14 +617,7 @@ impl GeometryEstimator {
     /// or beyond [`MAX_ADVANCE_MM`]; [`Error::InvalidTimeStep`] for `dt`
     /// beyond [`MAX_ADVANCE`]. The estimator is then unchanged.
     pub fn advance(&mut self, d: Tracks<f32>, dt: Duration) -> Result<()> {
-        bounded_input(d.left, MAX_ADVANCE_MM, "distance")?;
-        bounded_input(d.right, MAX_ADVANCE_MM, "distance")?;
-        if dt > MAX_ADVANCE {
-            return Err(Error::InvalidTimeStep {
-                dt_us: dt.as_micros(),
-                max_us: MAX_ADVANCE.as_micros(),
-            });
-        }
+        check_advance(d, dt)?;
         let r = Regressors::of(d, self.config.nominal_gauge_mm);
         let w = self.config.walk;
         let driven = 0.5 * libm::fabsf(d.sum());
