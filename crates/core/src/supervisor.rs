@@ -19,14 +19,14 @@
 //! |---|---|---|---|
 //! | start | no stored calibration ([`Supervisor::identifying`]) | Identifying | — |
 //! | start | a stored calibration ([`Supervisor::fixed`]) | Fixed | — |
-//! | Identifying | identified for at least `min_identification`, the estimate has a spread, meets the [`Convergence`] rule (an absolute `std(C_R) ≤ c_r_tolerance`, or settled relative to its own uncertainty), `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
+//! | Identifying | identified for at least `min_identification`, the wall not flagged, the estimate has a spread, meets the [`Convergence`] rule (an absolute `std(C_R) ≤ c_r_tolerance` and, for an identifier of the gauge, `std(gauge) ≤ gauge_rel_tolerance·gauge`; or settled relative to its own uncertainty), `C_R` inside `c_r_range` and `B_p` not at its projection bound | Converged | [`Event::Converged`] |
 //! | Identifying | no usable heading for `degrade_after` | Degraded(NoOrientationData) | [`Event::Degraded`] |
 //! | Identifying | identifying for longer than `max_identification` | Degraded(NotConverged) | [`Event::Degraded`] |
 //! | Degraded(NoOrientationData) | a usable heading arrives | Identifying (the identifier re-anchors; its estimate is kept) | [`Event::Resumed`] |
 //! | Degraded(NotConverged) | the convergence condition becomes true | Converged | [`Event::Converged`] |
 //! | Converged | each tick: the acceptable estimate refines the calibration | Converged | — |
 //! | Converged | `refine_for` elapsed, or no usable heading for `degrade_after` (the wall ended) | Fixed with the calibration | [`Event::Fixed`] |
-//! | any but Fixed | [`Supervisor::fix`] | Fixed: the converged calibration, else `C⁰` kept and the [`Refusal`] said | [`Event::Fixed`] |
+//! | any but Fixed | [`Supervisor::fix`] | Fixed: the converged calibration, else `C⁰` kept and the [`Refusal`] said; a wall the identifier's check flags ([`Identifier::wall_check`]) keeps `C⁰` whatever converged ([`Refusal::WallNotStraight`]) | [`Event::Fixed`] |
 //! | any but Fixed | [`Supervisor::fix_unconverged`] (the caller's override) | Fixed: the converged calibration, else the current estimate if acceptable apart from its spread, else `C⁰` | [`Event::Fixed`] |
 //! | Fixed | [`Supervisor::restart_identification`] | Identifying with `C⁰` = the gains in force | — |
 //!
@@ -283,6 +283,11 @@ pub enum Refusal {
     /// Nothing plausible was identified (no estimate, outside `c_r_range`,
     /// or at the identifier's projection bound).
     NothingAcceptable,
+    /// The wall the sonars looked at is not straight enough for the
+    /// accuracy asked: its shape may have moved `C_R` by more than that
+    /// ([`Identifier::wall_check`], [`crate::wall_check`]). Never
+    /// overridden: the calibration would be wrong, not just uncertain.
+    WallNotStraight,
 }
 
 /// Why identification is degraded.
@@ -478,6 +483,18 @@ impl<I: Identifier> Supervisor<I> {
         &self.identifier
     }
 
+    /// The identifier, for what its protocol needs from the mission (the
+    /// leg of an out-and-back identification,
+    /// [`crate::out_and_back::OutAndBack::set_leg`]).
+    pub const fn identifier_mut(&mut self) -> &mut I {
+        &mut self.identifier
+    }
+
+    /// `true` when the identifier's wall check flags the wall.
+    fn wall_flagged(&self) -> bool {
+        self.identifier.wall_check().is_some_and(|w| w.flagged)
+    }
+
     /// The cross-coupled loop.
     #[must_use]
     pub const fn coupling(&self) -> &CrossCoupledPi {
@@ -651,7 +668,12 @@ impl<I: Identifier> Supervisor<I> {
     fn fix_with(&mut self, override_convergence: bool) -> Event {
         if self.mode != Mode::Fixed {
             self.refusal = None;
-            if self.calibration.is_none() {
+            // The wall is judged on everything seen, at the end: a
+            // calibration that converged before the shape showed is dropped.
+            if self.wall_flagged() {
+                self.calibration = None;
+                self.refusal = Some(Refusal::WallNotStraight);
+            } else if self.calibration.is_none() {
                 let estimate = self.identifier.estimate();
                 let acceptable = (estimate.updates > 0)
                     .then(|| self.acceptable(&estimate))
@@ -867,7 +889,7 @@ impl<I: Identifier> Supervisor<I> {
         };
         let r = self.config.c_r_range;
         let inside = c.c_r() > r.min && c.c_r() < r.max;
-        (inside && !estimate.at_bound).then_some(c)
+        (inside && !estimate.at_bound && !self.wall_flagged()).then_some(c)
     }
 
     /// Whether the acceptable calibration `c` meets the convergence rule.
