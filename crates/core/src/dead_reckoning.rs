@@ -68,7 +68,7 @@
 //! ```
 
 use crate::error::{Error, Result};
-use crate::num::{bounded_input, positive_param, sinc, step_secs, wrap_angle};
+use crate::num::{all_finite, bounded_input, positive_param, sinc, step_secs, wrap_angle};
 use crate::time::Duration;
 use crate::tracks::Tracks;
 
@@ -137,7 +137,7 @@ impl Pose {
 /// result.
 #[must_use]
 pub fn integrate(pose: Pose, distance: Tracks<f32>, gauge_mm: f32) -> Pose {
-    let step = arc_step(pose.theta_rad, 0.0, distance, gauge_mm);
+    let step = arc_step(pose.theta_rad, 0.0, distance, gauge_mm, sin_cos_exact);
     Pose {
         x_mm: pose.x_mm + step.x_mm,
         y_mm: pose.y_mm + step.y_mm,
@@ -146,20 +146,81 @@ pub fn integrate(pose: Pose, distance: Tracks<f32>, gauge_mm: f32) -> Pose {
 }
 
 /// The increments `(Δx, Δy, Δθ)` (mm, mm, rad) of one arc step from heading
-/// `theta + theta_lo` (rad; `theta_lo` a small correction).
-fn arc_step(theta: f32, theta_lo: f32, distance: Tracks<f32>, gauge_mm: f32) -> Pose {
+/// `theta + theta_lo` (rad; `theta_lo` a small correction), the mid-step
+/// heading's sine and cosine from `sin_cos(theta, theta_lo + Δθ/2)`.
+fn arc_step(
+    theta: f32,
+    theta_lo: f32,
+    distance: Tracks<f32>,
+    gauge_mm: f32,
+    sin_cos: impl FnOnce(f32, f32) -> (f32, f32),
+) -> Pose {
     let d = distance.mean();
     let dtheta = distance.difference() / gauge_mm;
     let half = 0.5 * dtheta;
     let chord = d * sinc(half);
-    let mid = theta + (theta_lo + half);
-    // One argument reduction for both: libm's `sincosf` evaluates the same
-    // kernels as its `sinf` and `cosf`, so the bits are theirs (tested).
-    let (sin, cos) = libm::sincosf(mid);
+    let (sin, cos) = sin_cos(theta, theta_lo + half);
     Pose {
         x_mm: chord * cos,
         y_mm: chord * sin,
         theta_rad: dtheta,
+    }
+}
+
+/// `libm`'s `sin` and `cos` of `hi + lo` (one argument reduction for both:
+/// its `sincosf` evaluates the same kernels as its `sinf` and `cosf`, so
+/// the bits are theirs; tested).
+fn sin_cos_exact(hi: f32, lo: f32) -> (f32, f32) {
+    libm::sincosf(hi + lo)
+}
+
+/// How far [`Bearing`] turns its heading by series, rad (1/8).
+const TURN_LIMIT_RAD: f32 = 0.125;
+
+/// A reference heading with its sine and cosine from `libm`: the headings
+/// within [`TURN_LIMIT_RAD`] of it get theirs by turning it by the
+/// difference `δ`, with `sin δ` and `1 − cos δ` from their Taylor series
+/// (to `δ⁵` and `δ⁴`: truncation below 8e-10 relative and 6e-9 absolute
+/// at the limit). The reference is always `libm`'s, never a turned one, so
+/// the rounding does not accumulate; farther headings become the new
+/// reference.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Bearing {
+    theta_rad: f32,
+    sin: f32,
+    cos: f32,
+}
+
+impl Bearing {
+    // Out of line: the steps that need it are the few that leave the
+    // reference, and the call would otherwise cost every step its spills.
+    #[cold]
+    #[inline(never)]
+    fn at(theta_rad: f32) -> Self {
+        let (sin, cos) = libm::sincosf(theta_rad);
+        Self {
+            theta_rad,
+            sin,
+            cos,
+        }
+    }
+
+    /// `sin` and `cos` of `hi + lo` (rad; `lo` small against `hi`).
+    fn sin_cos(&mut self, hi: f32, lo: f32) -> (f32, f32) {
+        // `hi − θ_ref` is exact for nearby headings (Sterbenz) and `lo`
+        // tiny: δ carries the heading's compensated part.
+        let delta = (hi - self.theta_rad) + lo;
+        // False for NaN: the exact path, and then the error.
+        if libm::fabsf(delta) <= TURN_LIMIT_RAD {
+            let d2 = delta * delta;
+            let sin_d = delta * (1.0 - d2 * (1.0 / 6.0) * (1.0 - d2 * (1.0 / 20.0)));
+            let vers = d2 * 0.5 * (1.0 - d2 * (1.0 / 12.0));
+            let (s, c) = (self.sin, self.cos);
+            (s + (c * sin_d - s * vers), c - (c * vers + s * sin_d))
+        } else {
+            *self = Self::at(hi + lo);
+            (self.sin, self.cos)
+        }
     }
 }
 
@@ -193,6 +254,8 @@ pub struct DeadReckoning {
     /// The parts of the sums that `pose` could not hold (mm, mm, rad).
     residual: Pose,
     gauge_mm: f32,
+    /// The last heading whose sine and cosine came from `libm`.
+    bearing: Bearing,
 }
 
 impl DeadReckoning {
@@ -211,6 +274,7 @@ impl DeadReckoning {
             pose: initial,
             residual: Pose::default(),
             gauge_mm,
+            bearing: Bearing::at(initial.theta_rad),
         })
     }
 
@@ -237,6 +301,7 @@ impl DeadReckoning {
         }
         self.pose = pose;
         self.residual = Pose::default();
+        self.bearing = Bearing::at(pose.theta_rad);
         Ok(())
     }
 
@@ -278,19 +343,32 @@ impl DeadReckoning {
         self.apply(distance, "speeds")
     }
 
+    // Inlined into both callers: the call and the moves around it are a
+    // sixth of a step.
+    #[inline(always)]
     fn apply(&mut self, distance: Tracks<f32>, name: &'static str) -> Result<Pose> {
         let (p, r) = (self.pose, self.residual);
-        let step = arc_step(p.theta_rad, r.theta_rad, distance, self.gauge_mm);
+        let mut bearing = self.bearing;
+        let step = arc_step(
+            p.theta_rad,
+            r.theta_rad,
+            distance,
+            self.gauge_mm,
+            |hi, lo| bearing.sin_cos(hi, lo),
+        );
         let (x_mm, x_lo) = compensated_add(p.x_mm, r.x_mm, step.x_mm);
         let (y_mm, y_lo) = compensated_add(p.y_mm, r.y_mm, step.y_mm);
         let (theta_rad, theta_lo) = compensated_add(p.theta_rad, r.theta_rad, step.theta_rad);
-        let next = Pose::new(x_mm, y_mm, theta_rad);
-        let residual = Pose::new(x_lo, y_lo, theta_lo);
-        if !(next.is_finite() && residual.is_finite()) {
+        // TwoSum of finite terms whose sum does not overflow has finite
+        // intermediate results (Boldo, Graillat and Muller, 2017), and an
+        // infinite or NaN increment makes its sum so: the sums decide.
+        if !all_finite([x_mm, y_mm, theta_rad]) {
             return Err(Error::InvalidInput(name));
         }
+        let next = Pose::new(x_mm, y_mm, theta_rad);
         self.pose = next;
-        self.residual = residual;
+        self.residual = Pose::new(x_lo, y_lo, theta_lo);
+        self.bearing = bearing;
         Ok(next)
     }
 }
@@ -320,6 +398,55 @@ mod tests {
             assert_eq!(s.to_bits(), libm::sinf(x).to_bits(), "sin {x}");
             assert_eq!(c.to_bits(), libm::cosf(x).to_bits(), "cos {x}");
         }
+    }
+
+    /// The turned reference's sine and cosine against `f64` over random
+    /// references in ±60 rad and turns in ±0.2 rad (the series within
+    /// ±1/8, `libm` beyond), with a compensation part `lo` as the sums
+    /// carry it. The series is within 1 `f32::EPSILON` absolute: it keeps
+    /// `lo`, which the exact path rounds away with `hi + lo` (half an ulp
+    /// of the heading, as before the series), so that path is within
+    /// `ε·(1 + |hi|/2)`.
+    #[test]
+    #[cfg_attr(miri, ignore = "heavy under Miri: a million evaluations")]
+    fn turned_reference_is_within_one_epsilon() {
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut unit = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            #[allow(clippy::cast_precision_loss)]
+            let u = (x >> 40) as f32 / (1u64 << 24) as f32;
+            2.0 * u - 1.0
+        };
+        let eps = f64::from(f32::EPSILON);
+        let (mut worst_series, mut worst_exact, mut series) = (0.0_f64, 0.0_f64, 0);
+        let mut reference = Bearing::at(0.7);
+        for n in 0..1_000_000_u32 {
+            if n % 8 == 0 {
+                reference = Bearing::at(60.0 * unit());
+            }
+            let hi = reference.theta_rad + 0.2 * unit();
+            let lo = 1e-7 * unit() * libm::fabsf(hi).max(1e-3);
+            let mut bearing = reference;
+            let (s, c) = bearing.sin_cos(hi, lo);
+            let exact = f64::from(hi) + f64::from(lo);
+            let err = (f64::from(s) - exact.sin())
+                .abs()
+                .max((f64::from(c) - exact.cos()).abs())
+                / eps;
+            if bearing == reference {
+                series += 1;
+                worst_series = worst_series.max(err);
+            } else {
+                assert_eq!(bearing, Bearing::at(hi + lo), "the new reference");
+                worst_exact = worst_exact.max(err / (1.0 + 0.5 * f64::from(libm::fabsf(hi))));
+            }
+        }
+        assert!(
+            worst_series <= 1.0 && worst_exact <= 1.0 && series > 500_000,
+            "series {worst_series:.3} ({series}), exact {worst_exact:.3}"
+        );
     }
 
     #[test]

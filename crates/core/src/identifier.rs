@@ -233,6 +233,10 @@ impl Validity {
     /// heading including this input's `dt` (`None` when there is no heading
     /// reference).
     ///
+    /// The rules assume a validated `Validity` (finite limits, as every
+    /// identifier checks at construction): the limits then reject NaN and
+    /// infinite inputs by comparison alone.
+    ///
     /// # Errors
     /// See the module documentation.
     pub fn gate(&self, input: &IdentifierInput, since_heading: Option<Duration>) -> Result<Gate> {
@@ -242,8 +246,11 @@ impl Validity {
                 max_us: u64::MAX,
             });
         }
+        // Comparisons only: each is false for NaN, and with the limits
+        // finite (as `validate` requires of them) they reject infinities too.
         let u = input.u_rad_s;
-        if !(u.is_finite() && libm::fabsf(u) <= self.max_input_rad_s) {
+        let plausible_u = libm::fabsf(u) <= self.max_input_rad_s;
+        if !plausible_u {
             return Err(Error::InvalidInput("u_rad_s"));
         }
         if since_heading.is_some_and(|t| t > self.max_gap) {
@@ -252,13 +259,9 @@ impl Validity {
         let Some(h) = input.heading else {
             return Ok(Gate::Freeze(Freeze::NoMeasurement));
         };
-        // Comparisons first: each is false for NaN, and with the limits
-        // finite (a validated configuration) they imply finiteness too.
         let plausible = libm::fabsf(h.rad) <= self.max_heading_rad
             && h.std_rad > 0.0
-            && h.std_rad <= self.max_heading_std_rad
-            && h.rad.is_finite()
-            && h.std_rad.is_finite();
+            && h.std_rad <= self.max_heading_std_rad;
         if !plausible {
             return Ok(Gate::Freeze(Freeze::InvalidMeasurement));
         }

@@ -13,9 +13,11 @@ pub(crate) fn finite_input(x: f32, name: &'static str) -> Result<f32> {
     }
 }
 
-/// `x` if it is finite and `|x| <= limit`, else `Err(InvalidInput(name))`.
+/// `x` if it is finite and `|x| <= limit`, else `Err(InvalidInput(name))`;
+/// `limit` finite (a constant or a validated parameter), so that the one
+/// comparison rejects infinities, and NaN by failing.
 pub(crate) fn bounded_input(x: f32, limit: f32, name: &'static str) -> Result<f32> {
-    if x.is_finite() && libm::fabsf(x) <= limit {
+    if libm::fabsf(x) <= limit {
         Ok(x)
     } else {
         Err(Error::InvalidInput(name))
@@ -47,6 +49,13 @@ pub(crate) fn non_negative_param(x: f32, name: &'static str) -> Result<f32> {
     } else {
         Err(Error::InvalidParameter(name))
     }
+}
+
+/// `true` when every `x` is finite: `x·0` is `±0` for a finite `x` and NaN
+/// for an infinity or a NaN, and a sum with a NaN is NaN (one
+/// multiplication and one addition per value, no branch).
+pub(crate) fn all_finite<const N: usize>(xs: [f32; N]) -> bool {
+    xs.iter().fold(0.0_f32, |acc, &x| acc + x * 0.0) == 0.0
 }
 
 /// `x` limited to `[lo, hi]`. Unlike `f32::clamp` it never panics: with
@@ -99,6 +108,28 @@ pub(crate) fn step_secs(dt: Duration, max: Duration) -> Result<f32> {
 mod tests {
     use super::*;
     use core::f32::consts::PI;
+
+    #[test]
+    fn all_finite_rejects_any_nan_or_infinity() {
+        let finite = [
+            0.0,
+            -0.0,
+            f32::MAX,
+            -f32::MAX,
+            f32::MIN_POSITIVE,
+            1e-45,
+            -3.5,
+        ];
+        assert!(all_finite(finite));
+        assert!(all_finite::<0>([]));
+        for bad in [f32::NAN, f32::INFINITY, f32::NEG_INFINITY] {
+            for i in 0..finite.len() {
+                let mut xs = finite;
+                xs[i] = bad;
+                assert!(!all_finite(xs), "{xs:?}");
+            }
+        }
+    }
 
     /// Each check passes its value through unchanged and names what it
     /// rejects, with the right kind of error.

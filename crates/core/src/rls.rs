@@ -134,6 +134,8 @@ pub struct RlsState {
 pub struct Rls {
     config: RlsConfig,
     s: RlsState,
+    /// `1/λ`, or `None` for `λ = 1` (no forgetting).
+    inv_forgetting: Option<f32>,
 }
 
 /// A variance standing for "unknown" (rad²): far above any heading
@@ -148,8 +150,11 @@ impl Rls {
     pub fn new(config: RlsConfig) -> Result<Self> {
         config.validate()?;
         let v = config.prior_b_p_std * config.prior_b_p_std;
+        #[allow(clippy::float_cmp)] // exactly 1: no forgetting
+        let inv_forgetting = (config.forgetting != 1.0).then(|| 1.0 / config.forgetting);
         Ok(Self {
             config,
+            inv_forgetting,
             s: RlsState {
                 theta_rad: 0.0,
                 b_p: config.prior_b_p,
@@ -211,74 +216,65 @@ fn forget_heading(s: &mut RlsState) {
     s.since_heading = Duration::ZERO;
 }
 
-// The covariance algebra below is the 2×2 matrix algebra of the recursion
-// written out for the symmetric `P = [[p11, p12], [p12, p22]]` (`p11`, `p22`
-// ≥ `f32::MIN_POSITIVE`): each entry is the same sum of the same products,
-// in the same order, as the general 2×2 products computed it, so the bits
-// are the same (the tests compare them with the general products). Only
-// multiplications by 1 and additions of the products by 0 that cannot
-// change a value are left out; a sum with such a product whose other term
-// may be zero keeps it (`x + 0·y` is `+0` for `x = −0`).
+// The covariance algebra below is the recursion's 2×2 algebra specialised
+// to the three entries of the symmetric `P = [[p11, p12], [p12, p22]]` and
+// to the optimal gain of `h = (1, 0)`, for which the Joseph form
+// `(I − K·h)·P·(I − K·h)ᵀ + K·Kᵀ·r` equals `(I − K·h)·P` exactly:
+// `p11·r/v`, `p12·r/v`, `p22 − k_b·p12` with `v = p11 + r`, one reciprocal.
+// (Before, the general Joseph products; the results differ in the last
+// bits, the tests bound the difference against an `f64` reference.) With
+// `P` positive definite the exact result is too (`p22 − p12²/v >
+// p22·r/v`); [`positive`] catches what rounding can still do.
 
-/// Prediction over `a = u·dt`: `P ← F·P·Fᵀ`, `F = [[1, a], [0, 1]]`.
-fn predicted(p: [f32; 3], a: f32) -> [f32; 4] {
+/// Prediction over `a = u·dt`: `P ← F·P·Fᵀ`, `F = [[1, a], [0, 1]]`, plus
+/// the heading's diffusion `q` (rad²) on `p11`.
+fn predicted(p: [f32; 3], a: f32, q: f32) -> [f32; 3] {
     let [p11, p12, p22] = p;
-    // F·P.
-    let fp11 = p11 + a * p12;
-    let fp12 = p12 + a * p22;
-    let fp21 = 0.0 * p11 + p12;
-    // (F·P)·Fᵀ; `fp22 = p22`, non-zero, absorbs its product by 0.
-    [fp11 + fp12 * a, fp11 * 0.0 + fp12, fp21 + p22 * a, p22]
+    let p12 = p12 + a * p22;
+    // `p11 + 2a·p12 + a²·p22` as `p11 + a·(p12 + (p12 + a·p22))`.
+    [(p11 + a * (p[1] + p12)) + q, p12, p22]
 }
 
-/// Measurement update with gains `(kx, ky)` and noise variance `r`, Joseph
-/// form: `P ← (I − K·h)·P·(I − K·h)ᵀ + K·Kᵀ·r`, `h = (1, 0)`.
-fn measured(p: [f32; 3], kx: f32, ky: f32, r: f32) -> [f32; 4] {
+/// `p` with its variances at least `f32::MIN_POSITIVE` and, if rounding
+/// made it so, its correlation pulled back inside `(−1, 1)`.
+fn positive(p: [f32; 3]) -> [f32; 3] {
     let [p11, p12, p22] = p;
-    let (d, e) = (1.0 - kx, -ky);
-    // (I − K·h)·P, `I − K·h = [[d, 0], [e, 1]]`.
-    let ip11 = d * p11 + 0.0 * p12;
-    let ip12 = d * p12 + 0.0 * p22;
-    let ip21 = e * p11 + p12;
-    let ip22 = e * p12 + p22;
-    // ·(I − K·h)ᵀ = ·[[d, e], [0, 1]], plus K·Kᵀ·r.
-    [
-        (ip11 * d + ip12 * 0.0) + (kx * kx) * r,
-        (ip11 * e + ip12) + (kx * ky) * r,
-        (ip21 * d + ip22 * 0.0) + (ky * kx) * r,
-        (ip21 * e + ip22) + (ky * ky) * r,
-    ]
-}
-
-/// `[m11, m12, m21, m22]` with its off-diagonal averaged and, if rounding
-/// made it so, its correlation pulled back inside `(−1, 1)`, as
-/// `[p11, p12, p22]`.
-fn symmetric_positive(m: [f32; 4]) -> [f32; 3] {
-    let p11 = m[0].max(f32::MIN_POSITIVE);
-    let p22 = m[3].max(f32::MIN_POSITIVE);
-    let lim = 0.999_999 * crosstrack_fpu::sqrtf(p11 * p22);
-    let p12 = crate::num::clamp(0.5 * (m[1] + m[2]), -lim, lim);
-    [p11, p12, p22]
+    let p11 = p11.max(f32::MIN_POSITIVE);
+    let p22 = p22.max(f32::MIN_POSITIVE);
+    let det = p11 * p22;
+    // Well inside (correlation² below 0.99999, a margin far above the
+    // rounding of the products): no square root needed. False for NaN.
+    if p12 * p12 < 0.999_99 * det {
+        return [p11, p12, p22];
+    }
+    let lim = 0.999_999 * crosstrack_fpu::sqrtf(det);
+    [p11, crate::num::clamp(p12, -lim, lim), p22]
 }
 
 impl Rls {
-    /// Measurement update with gain on `B_p` only if `adapt`.
+    /// Measurement update with gain on `B_p` only if `adapt` (else a
+    /// Schmidt "consider" update: `B_p` and its variance held).
     fn measure(&self, s: &mut RlsState, h: Heading, adapt: bool) {
         let r = h.std_rad * h.std_rad;
-        let p = s.covariance;
-        let v = p[0] + r;
-        let (kx, ky) = (p[0] / v, if adapt { p[1] / v } else { 0.0 });
+        let [p11, p12, p22] = s.covariance;
+        let inv_v = 1.0 / (p11 + r);
+        let kx = p11 * inv_v;
         let innovation = h.rad - s.theta_rad;
         s.theta_rad += kx * innovation;
-        s.b_p += ky * innovation;
-        let mut m = measured(p, kx, ky, r);
-        // Without forgetting (λ = 1) the division changes nothing.
-        let lambda = self.config.forgetting;
-        #[allow(clippy::float_cmp)] // exactly 1: x / 1 is x, bit for bit
-        if adapt && lambda != 1.0 {
-            m = m.map(|x| x / lambda);
-        }
-        s.covariance = symmetric_positive(m);
+        let r_v = r * inv_v;
+        let (p11, p12) = (p11 * r_v, p12 * r_v);
+        s.covariance = if adapt {
+            let ky = s.covariance[1] * inv_v;
+            s.b_p += ky * innovation;
+            let p = [p11, p12, p22 - ky * s.covariance[1]];
+            // Without forgetting (λ = 1) there is nothing to scale.
+            match self.inv_forgetting {
+                Some(inv) => p.map(|x| x * inv),
+                None => p,
+            }
+        } else {
+            [p11, p12, p22]
+        };
     }
 }
 
@@ -297,9 +293,8 @@ impl Identifier for Rls {
         if s.anchored {
             let dt_s = input.dt.as_secs_f32();
             s.theta_rad += s.b_p * input.u_rad_s * dt_s;
-            let mut m = predicted(s.covariance, input.u_rad_s * dt_s);
-            m[0] += self.config.heading_diffusion_rad2_per_s * dt_s;
-            s.covariance = symmetric_positive(m);
+            let q = self.config.heading_diffusion_rad2_per_s * dt_s;
+            s.covariance = predicted(s.covariance, input.u_rad_s * dt_s, q);
             s.since_heading = since_now;
         }
         s.status = match gate {
@@ -323,12 +318,12 @@ impl Identifier for Rls {
                 Status::Frozen(Freeze::NotExciting)
             }
         };
-        let finite = s.theta_rad.is_finite()
-            && s.b_p.is_finite()
-            && s.covariance.iter().all(|x| x.is_finite());
-        if !finite {
+        // Before `positive`, whose floor would hide a NaN variance.
+        let [p11, p12, p22] = s.covariance;
+        if !crate::num::all_finite([s.theta_rad, s.b_p, p11, p12, p22]) {
             return Err(Error::InvalidInput("heading"));
         }
+        s.covariance = positive(s.covariance);
         self.s = s;
         Ok(self.estimate())
     }
@@ -360,197 +355,113 @@ impl Identifier for Rls {
 mod tests {
     use super::*;
 
-    /// The implementation before the covariance algebra was written out:
-    /// general 2×2 products (nalgebra), a division by λ = 1, and a copy of
-    /// the whole identifier for the rollback. The differential test below
-    /// checks that the two compute the same bits.
-    #[allow(clippy::all, dead_code, unreachable_pub)]
-    mod general {
+    /// One update of the recursion in `f64`, with the general 2×2 Joseph
+    /// products (nalgebra) and the division by `λ`: the reference the
+    /// specialised `f32` algebra is measured against. It returns the state
+    /// after the update (`None` where the `f32` code must refuse it) and
+    /// each entry's scale: the sum of the magnitudes of the terms that make
+    /// it, which bounds what rounding in `f32` can move it by.
+    fn reference(
+        config: &RlsConfig,
+        st: RlsState,
+        input: &IdentifierInput,
+    ) -> Result<(RlsState64, RlsState64)> {
         use nalgebra::{Matrix2, Vector2};
-
-        use super::super::RlsConfig;
-        use super::super::RlsState;
-        use crate::error::{Error, Result};
-        use crate::identifier::{
-            Estimate, Freeze, Gate, Heading, Identifier, IdentifierInput, Status,
+        let since = st
+            .anchored
+            .then(|| st.since_heading.saturating_add(input.dt));
+        let mut gate = config.validity.gate(input, since)?;
+        let c = st.covariance.map(f64::from);
+        let mut x = RlsState64 {
+            theta: f64::from(st.theta_rad),
+            b: f64::from(st.b_p),
+            p: Matrix2::new(c[0], c[1], c[1], c[2]),
+            anchored: st.anchored,
+            status: st.status,
         };
-        use crate::time::Duration;
-
-        /// The RLS identifier.
-        #[derive(Debug, Clone, PartialEq)]
-        pub(super) struct Rls {
-            config: RlsConfig,
-            theta: f32,
-            b: f32,
-            p: Matrix2<f32>,
-            anchored: bool,
-            since_heading: Duration,
-            updates: u32,
-            status: Status,
+        let mut scale = RlsState64 {
+            theta: x.theta.abs(),
+            b: x.b.abs(),
+            p: x.p.abs(),
+            ..x
+        };
+        let mut gap = false;
+        if gate == Gate::Freeze(Freeze::Gap) {
+            x.p.m11 = f64::from(UNKNOWN_VARIANCE);
+            (x.p.m12, x.p.m21) = (0.0, 0.0);
+            x.anchored = false;
+            scale.p = x.p;
+            gap = true;
+            gate = config.validity.gate(input, None)?;
         }
-
-        /// A variance standing for "unknown" (rad²): far above any heading
-        /// variance, far below `f32` overflow when multiplied by gains.
-        const UNKNOWN_VARIANCE: f32 = 1e6;
-
-        impl Rls {
-            /// An identifier at the prior, not yet anchored.
-            ///
-            /// # Errors
-            /// [`Error::InvalidParameter`] if the configuration is invalid.
-            pub(super) fn new(config: RlsConfig) -> Result<Self> {
-                config.validate()?;
-                let v = config.prior_b_p_std * config.prior_b_p_std;
-                Ok(Self {
-                    config,
-                    theta: 0.0,
-                    b: config.prior_b_p,
-                    p: Matrix2::new(UNKNOWN_VARIANCE, 0.0, 0.0, v),
-                    anchored: false,
-                    since_heading: Duration::ZERO,
-                    updates: 0,
-                    status: Status::Frozen(Freeze::NoMeasurement),
-                })
+        // The period as the `f32` code has it: the algebra is what is compared.
+        let dt = f64::from(input.dt.as_secs_f32());
+        let u = f64::from(input.u_rad_s);
+        if x.anchored {
+            let a = u * dt;
+            let f = Matrix2::new(1.0, a, 0.0, 1.0);
+            let fa = f.abs();
+            x.theta += x.b * a;
+            scale.theta += (x.b * a).abs();
+            let q = f64::from(config.heading_diffusion_rad2_per_s) * dt;
+            x.p = f * x.p * f.transpose();
+            x.p.m11 += q;
+            scale.p = fa * scale.p * fa.transpose();
+            scale.p.m11 += q;
+        }
+        x.status = match gate {
+            Gate::Freeze(reason) => Status::Frozen(if gap { Freeze::Gap } else { reason }),
+            Gate::Use(h) | Gate::Track(h) if !x.anchored => {
+                x.theta = f64::from(h.rad);
+                x.p.m11 = f64::from(h.std_rad) * f64::from(h.std_rad);
+                scale.theta = x.theta.abs();
+                scale.p.m11 = x.p.m11;
+                x.anchored = true;
+                Status::Anchored
             }
-
-            /// The state, for saving.
-            #[must_use]
-            pub(super) fn state(&self) -> RlsState {
-                RlsState {
-                    theta_rad: self.theta,
-                    b_p: self.b,
-                    covariance: [self.p.m11, self.p.m12, self.p.m22],
-                    anchored: self.anchored,
-                    since_heading: self.since_heading,
-                    updates: self.updates,
-                    status: self.status,
-                }
-            }
-
-            /// The configuration.
-            #[must_use]
-            pub const fn config(&self) -> &RlsConfig {
-                &self.config
-            }
-
-            /// The current heading estimate, rad, once anchored.
-            #[must_use]
-            pub(super) fn theta_rad(&self) -> Option<f32> {
-                self.anchored.then_some(self.theta)
-            }
-
-            /// Forgets the heading, keeping the marginal information about `B_p`.
-            fn forget_heading(&mut self) {
-                self.p.m11 = UNKNOWN_VARIANCE;
-                self.p.m12 = 0.0;
-                self.p.m21 = 0.0;
-                self.anchored = false;
-                self.since_heading = Duration::ZERO;
-            }
-
-            /// Measurement update with gain on `B_p` only if `adapt`.
-            fn measure(&mut self, h: Heading, adapt: bool) {
-                let r = h.std_rad * h.std_rad;
-                let p = self.p;
-                let s = p.m11 + r;
-                let k = Vector2::new(p.m11 / s, if adapt { p.m21 / s } else { 0.0 });
-                let innovation = h.rad - self.theta;
-                self.theta += k.x * innovation;
-                self.b += k.y * innovation;
-                // Joseph form: valid for any gain, keeps P symmetric positive.
+            Gate::Use(h) | Gate::Track(h) => {
+                let adapt = matches!(gate, Gate::Use(_));
+                let r = f64::from(h.std_rad) * f64::from(h.std_rad);
+                let v = x.p.m11 + r;
+                let k = Vector2::new(x.p.m11 / v, if adapt { x.p.m21 / v } else { 0.0 });
+                let innovation = f64::from(h.rad) - x.theta;
+                let inn_scale = f64::from(h.rad).abs() + scale.theta;
+                x.theta += k.x * innovation;
+                x.b += k.y * innovation;
+                scale.theta += (k.x * inn_scale).abs();
+                scale.b += (k.y * inn_scale).abs();
                 let i_kh = Matrix2::new(1.0 - k.x, 0.0, -k.y, 1.0);
-                let mut p = i_kh * p * i_kh.transpose() + k * k.transpose() * r;
+                // The specialised form's terms: `p·r/v` and `p22 + |k_b·p12|`.
+                let r_v = r / v;
+                scale.p = Matrix2::new(
+                    scale.p.m11 * r_v,
+                    scale.p.m12 * r_v,
+                    scale.p.m21 * r_v,
+                    scale.p.m22 + (k.y * scale.p.m12).abs(),
+                );
+                x.p = i_kh * x.p * i_kh.transpose() + k * k.transpose() * r;
                 if adapt {
-                    p /= self.config.forgetting;
+                    let lambda = f64::from(config.forgetting);
+                    x.p /= lambda;
+                    scale.p /= lambda;
                 }
-                self.p = symmetric_positive(p);
+                Status::Adapted
             }
+        };
+        if matches!(gate, Gate::Track(_)) && x.status == Status::Adapted {
+            x.status = Status::Frozen(Freeze::NotExciting);
         }
+        Ok((x, scale))
+    }
 
-        /// `p` with its off-diagonal averaged and, if rounding made it so, its
-        /// correlation pulled back inside `(−1, 1)`.
-        fn symmetric_positive(p: Matrix2<f32>) -> Matrix2<f32> {
-            let p11 = p.m11.max(f32::MIN_POSITIVE);
-            let p22 = p.m22.max(f32::MIN_POSITIVE);
-            let lim = 0.999_999 * libm::sqrtf(p11 * p22);
-            let p12 = crate::num::clamp(0.5 * (p.m12 + p.m21), -lim, lim);
-            Matrix2::new(p11, p12, p12, p22)
-        }
-
-        impl Identifier for Rls {
-            fn update(&mut self, input: &IdentifierInput) -> Result<Estimate> {
-                let since = self
-                    .anchored
-                    .then(|| self.since_heading.saturating_add(input.dt));
-                let mut gate = self.config.validity.gate(input, since)?;
-                let before = self.clone();
-                let mut gap = false;
-                if gate == Gate::Freeze(Freeze::Gap) {
-                    self.forget_heading();
-                    gap = true;
-                    gate = self.config.validity.gate(input, None)?;
-                }
-                if self.anchored {
-                    let f = Matrix2::new(1.0, input.u_rad_s * input.dt.as_secs_f32(), 0.0, 1.0);
-                    self.theta += self.b * input.u_rad_s * input.dt.as_secs_f32();
-                    let mut p = f * self.p * f.transpose();
-                    p.m11 += self.config.heading_diffusion_rad2_per_s * input.dt.as_secs_f32();
-                    self.p = symmetric_positive(p);
-                    self.since_heading = self.since_heading.saturating_add(input.dt);
-                }
-                self.status = match gate {
-                    Gate::Freeze(reason) => Status::Frozen(if gap { Freeze::Gap } else { reason }),
-                    Gate::Use(h) | Gate::Track(h) if !self.anchored => {
-                        self.theta = h.rad;
-                        self.p.m11 = h.std_rad * h.std_rad;
-                        self.anchored = true;
-                        self.since_heading = Duration::ZERO;
-                        Status::Anchored
-                    }
-                    Gate::Use(h) => {
-                        self.measure(h, true);
-                        self.since_heading = Duration::ZERO;
-                        self.updates = self.updates.saturating_add(1);
-                        Status::Adapted
-                    }
-                    Gate::Track(h) => {
-                        self.measure(h, false);
-                        self.since_heading = Duration::ZERO;
-                        Status::Frozen(Freeze::NotExciting)
-                    }
-                };
-                let finite = self.theta.is_finite()
-                    && self.b.is_finite()
-                    && self.p.iter().all(|x| x.is_finite());
-                if !finite {
-                    *self = before;
-                    return Err(Error::InvalidInput("heading"));
-                }
-                Ok(self.estimate())
-            }
-
-            fn estimate(&self) -> Estimate {
-                let (b_p, at_bound) = self.config.bounds.project(self.b);
-                Estimate {
-                    b_p,
-                    b_p_instant: b_p,
-                    b_p_std: Some(libm::sqrtf(self.p.m22)),
-                    updates: self.updates,
-                    status: self.status,
-                    at_bound,
-                }
-            }
-
-            fn reanchor(&mut self) {
-                self.forget_heading();
-            }
-
-            fn reset(&mut self) {
-                if let Ok(fresh) = Self::new(self.config) {
-                    *self = fresh;
-                }
-            }
-        }
+    /// The reference's state in `f64`.
+    #[derive(Debug, Clone, Copy)]
+    struct RlsState64 {
+        theta: f64,
+        b: f64,
+        p: nalgebra::Matrix2<f64>,
+        anchored: bool,
+        status: Status,
     }
 
     fn sample(u: f32, rad: f32) -> IdentifierInput {
@@ -561,15 +472,18 @@ mod tests {
         }
     }
 
-    /// The written-out algebra computes the bits of the general 2×2
-    /// products: the same state and estimate (or the same error) after every
-    /// update of long pseudo-random sequences that take every path: anchoring,
-    /// adapting, tracking without excitation, missing and invalid headings,
-    /// gaps, re-anchoring, refused updates; with and without forgetting and
-    /// heading diffusion, positive, negative and signed-zero inputs.
+    /// The specialised `f32` algebra against the general Joseph products in
+    /// `f64`, one update at a time from the same state, over long
+    /// pseudo-random sequences that take every path: anchoring, adapting,
+    /// tracking without excitation, missing and invalid headings, gaps,
+    /// re-anchoring, refused updates; with and without forgetting and
+    /// heading diffusion, positive, negative and signed-zero inputs. Every
+    /// update takes the same path (status, or error), and every value is
+    /// within 8 `f32` roundings of its terms' magnitude (the rounding of
+    /// about 5 operations in a row; the largest seen is printed).
     #[test]
     #[cfg_attr(miri, ignore = "heavy under Miri: 60 000 updates, plain arithmetic")]
-    fn written_out_algebra_is_bit_identical_to_general_products() {
+    fn specialised_algebra_matches_the_general_products_in_f64() {
         let configs = [
             RlsConfig::default(),
             RlsConfig {
@@ -591,9 +505,11 @@ mod tests {
             x ^= x << 17;
             x
         };
+        let eps = f64::from(f32::EPSILON);
+        let mut worst = 0.0_f64;
+        let (mut adapted, mut tracked, mut refused) = (0, 0, 0);
         for config in configs {
-            let mut new = Rls::new(config).unwrap();
-            let mut old = general::Rls::new(config).unwrap();
+            let mut rls = Rls::new(config).unwrap();
             for n in 0..20_000_u32 {
                 let r = next();
                 #[allow(clippy::cast_precision_loss)]
@@ -616,10 +532,6 @@ mod tests {
                         rad: 2.0,
                         std_rad: 1e-3,
                     }),
-                    3 => Some(Heading {
-                        rad: 0.0,
-                        std_rad: 1e-30,
-                    }),
                     _ => Some(Heading {
                         rad: 0.5 * (unit(r >> 32) - 0.5),
                         std_rad: 1e-4 + 0.02 * unit(r >> 40),
@@ -632,45 +544,83 @@ mod tests {
                     _ => Duration::from_millis(500),
                 };
                 if (r >> 56) % 97 == 0 {
-                    new.reanchor();
-                    old.reanchor();
+                    rls.reanchor();
                 }
                 let input = IdentifierInput {
                     dt,
                     u_rad_s: u,
                     heading,
                 };
-                let (a, b) = (new.update(&input), old.update(&input));
-                let bits = |e: Result<Estimate>| {
-                    e.map(|e| {
-                        (
-                            e.b_p.to_bits(),
-                            e.b_p_std.map(f32::to_bits),
-                            e.updates,
-                            e.status,
-                            e.at_bound,
-                        )
-                    })
+                let before = rls.state();
+                let want = reference(&config, before, &input);
+                let got = rls.update(&input);
+                let (Ok((want, scale)), Ok(est)) = (want, got) else {
+                    assert_eq!(want.err(), got.err(), "config {config:?}, update {n}");
+                    assert_eq!(rls.state(), before, "a refused update changes nothing");
+                    refused += 1;
+                    continue;
                 };
-                assert_eq!(bits(a), bits(b), "config {config:?}, update {n}");
-                let (sn, so) = (new.state(), old.state());
-                let state_bits = |st: RlsState| {
-                    (
-                        st.theta_rad.to_bits(),
-                        st.b_p.to_bits(),
-                        st.covariance.map(f32::to_bits),
-                        st.anchored,
-                        st.since_heading,
-                        st.updates,
-                        st.status,
-                    )
-                };
+                let st = rls.state();
                 assert_eq!(
-                    state_bits(sn),
-                    state_bits(so),
+                    (st.status, st.anchored, est.status),
+                    (want.status, want.anchored, want.status),
                     "config {config:?}, update {n}"
                 );
+                match st.status {
+                    Status::Adapted => adapted += 1,
+                    Status::Frozen(Freeze::NotExciting) => tracked += 1,
+                    _ => {}
+                }
+                let pairs = [
+                    (st.theta_rad, want.theta, scale.theta),
+                    (st.b_p, want.b, scale.b),
+                    (st.covariance[0], want.p.m11, scale.p.m11),
+                    (st.covariance[1], want.p.m12, scale.p.m12),
+                    (st.covariance[2], want.p.m22, scale.p.m22),
+                ];
+                for (i, (got, want, scale)) in pairs.into_iter().enumerate() {
+                    let err = (f64::from(got) - want).abs() / (eps * scale.max(1e-37));
+                    worst = worst.max(err);
+                    assert!(
+                        err <= 8.0,
+                        "config {config:?}, update {n}, entry {i}: {got} vs {want} \
+                         ({err} roundings of {scale})"
+                    );
+                }
+                assert_eq!(
+                    est.b_p_std.map(f32::to_bits),
+                    Some(crosstrack_fpu::sqrtf(st.covariance[2]).to_bits())
+                );
             }
+        }
+        assert!(
+            adapted > 10_000 && tracked > 1_000 && refused > 1_000 && worst > 1.0,
+            "worst: {worst:.2} roundings; {adapted} adapted, {tracked} tracked, {refused} refused"
+        );
+    }
+
+    /// A heading "exact" to 1e-30 rad (its variance underflows to 0 in
+    /// `f32`) pins the heading; the variances stay positive, the
+    /// correlation inside (−1, 1), and the next updates work as usual.
+    #[test]
+    fn an_exact_heading_keeps_the_covariance_positive() {
+        let mut r = Rls::new(RlsConfig::default()).unwrap();
+        r.update(&sample(0.1, 0.0)).unwrap();
+        r.update(&sample(0.1, 1e-3)).unwrap();
+        let exact = IdentifierInput {
+            heading: Some(Heading {
+                rad: 2e-3,
+                std_rad: 1e-30,
+            }),
+            ..sample(0.1, 0.0)
+        };
+        assert_eq!(r.update(&exact).unwrap().status, Status::Adapted);
+        let [p11, p12, p22] = r.state().covariance;
+        assert_eq!(r.theta_rad().map(f32::to_bits), Some(2e-3_f32.to_bits()));
+        assert!(p11 >= f32::MIN_POSITIVE && p22 > 0.0 && p12 * p12 < p11 * p22);
+        for n in 4..10_u8 {
+            let est = r.update(&sample(0.1, 1e-3 * f32::from(n))).unwrap();
+            assert_eq!(est.status, Status::Adapted);
         }
     }
 
