@@ -495,7 +495,7 @@ pub fn propagate(k: f32, k1: f32, u: f32, g: f32, e0_rad: f32, b0: f32, t: f32) 
     let norm = t * (k + libm::fabsf(u) * crosstrack_fpu::sqrtf(k1));
     let squarings = halvings_to_half(norm);
     // 2^−j, exactly (j ≤ 100).
-    let h = t * f32::from_bits((127 - squarings) << 23);
+    let h = t * f32::from_bits(127_u32.saturating_sub(squarings) << 23);
     // X = A·h = [[a, b], [c, 0]] and y = b·h for b = (g, 0): the forcing
     // enters the error equation only.
     let (a, b, c) = (-k * h, -u * h, k1 * u * h);
@@ -540,12 +540,17 @@ pub fn propagate(k: f32, k1: f32, u: f32, g: f32, e0_rad: f32, b0: f32, t: f32) 
 /// halvings would find it. `norm = m·2^(e − 127)` with `m` in `[1, 2)` is
 /// at most `2^(e − 126)`, with equality only for `m = 1`.
 fn halvings_to_half(norm: f32) -> u32 {
-    if !(norm > 0.5) {
+    let small = !matches!(norm.partial_cmp(&0.5), Some(core::cmp::Ordering::Greater));
+    if small {
         return 0;
     }
     let bits = norm.to_bits();
     let fraction = u32::from(bits & 0x007f_ffff != 0);
-    ((bits >> 23).saturating_sub(126) + fraction).min(100)
+    // At most 129 + 1 (the exponent field is 8 bits): no overflow.
+    (bits >> 23)
+        .saturating_sub(126)
+        .saturating_add(fraction)
+        .min(100)
 }
 
 /// `1/i` for `i = 7, 6, …, 2`, the Horner factors below the innermost
