@@ -45,6 +45,17 @@
 //! step-size error at all on an arc, so one big step equals many small ones
 //! (up to f32 rounding).
 //!
+//! # Evaluation
+//!
+//! [`DeadReckoning`] keeps a reference heading with `libm`'s sine and
+//! cosine of it; a mid-step heading within 1/8 rad of it gets its sine and
+//! cosine by the angle-addition formulas with `sin δ` and `1 − cos δ` from
+//! their Taylor series (within 1 `f32::EPSILON` of `f64`, tested), and a
+//! farther one becomes the new reference through `sincosf`. The turn is
+//! always from a `libm` value, so no rounding accumulates, and `δ` carries
+//! the compensated part of the heading that `hi + lo` would round away.
+//! [`integrate`] evaluates `sincosf` every time.
+//!
 //! # Heading
 //!
 //! `θ` is kept **continuous** (unwrapped): it counts whole turns, so the

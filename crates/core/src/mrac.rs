@@ -33,7 +33,12 @@
 //! the augmented matrix `N = [[A, b], [0, 0]]` by Taylor series and scaling
 //! and squaring in the "minus identity" form (`F ← 2F + F²`), which keeps
 //! tiny adaptation rates (the paper's raw `k_1 = 1` needs 30 minutes) to full
-//! relative precision instead of rounding them into `1 ± ε`.
+//! relative precision instead of rounding them into `1 ± ε`. By
+//! Cayley–Hamilton every power series of the 2×2 `X = A·h` is `α·X + β·I`,
+//! so the series and the squarings run on the scalar pairs `(α, β)` (about
+//! 15 operations a level instead of a 2×2 product), scaled by a bound on
+//! the eigenvalues; the exponential is within 1e-6 of its terms' scale of
+//! the `f64` matrix exponential (tested).
 //! [`propagate`] exposes the exact solution at any time into a step.
 //!
 //! # The adaptation gain (trap 2)
@@ -359,7 +364,7 @@ impl Identifier for Mrac {
         };
         // Valid inputs cannot produce a non-finite state, but the state must
         // never be poisoned: such a step is refused and changes nothing.
-        if !(s.b_s.is_finite() && s.e_rad.is_finite() && s.average.is_valid()) {
+        if !(crate::num::all_finite([s.b_s, s.e_rad]) && s.average.is_valid()) {
             return Err(Error::InvalidInput("u_rad_s"));
         }
         self.s = s;
@@ -429,16 +434,14 @@ impl Average {
     };
 
     fn is_valid(&self) -> bool {
-        let all = [
+        crate::num::all_finite([
             self.time_s,
             self.sum,
             self.batch_time_s,
             self.batch_sum,
             self.batch_mean,
             self.batch_m2,
-        ];
-        all.iter().all(|x| x.is_finite())
-            && self.time_s >= 0.0
+        ]) && self.time_s >= 0.0
             && self.batch_time_s >= 0.0
             && self.batch_m2 >= 0.0
     }

@@ -23,8 +23,12 @@
 //! exact linear change of variables: between measurements
 //! `(θ, B_p) ← (θ + B_p·u·dt, B_p)`, covariance `P ← F·P·Fᵀ` with
 //! `F = [[1, u·dt], [0, 1]]`; at a measurement, the usual RLS gain
-//! `K = P·h/(hᵀ·P·h + σ²)`, `h = (1, 0)`, with the Joseph-form covariance
-//! update (symmetric and positive by construction). With no forgetting this
+//! `K = P·h/(hᵀ·P·h + σ²)`, `h = (1, 0)`. For this optimal gain the
+//! Joseph-form covariance update equals `(I − K·h)·P`, which the code
+//! evaluates on the three entries of the symmetric `P` with one reciprocal
+//! (`p11·r/v`, `p12·r/v`, `p22 − K_b·p12`, `v = p11 + r`); a repair step
+//! keeps the variances positive and the correlation inside `(−1, 1)`
+//! against rounding (its square root only runs near the limit). With no forgetting this
 //! is algebraically the batch weighted least-squares estimate of the
 //! regression above, with the prior `B_p ~ (prior_b_p, prior_b_p_std²)`.
 //!
