@@ -421,15 +421,8 @@ mod tests {
     #[test]
     #[cfg_attr(miri, ignore = "heavy under Miri: a million evaluations")]
     fn turned_reference_is_within_one_epsilon() {
-        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut unit = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            #[allow(clippy::cast_precision_loss)]
-            let u = (x >> 40) as f32 / (1u64 << 24) as f32;
-            2.0 * u - 1.0
-        };
+        let mut rng = crate::rand::Rng::new(0x9e37_79b9);
+        let mut unit = move || rng.uniform_in(-1.0, 1.0);
         let eps = f64::from(f32::EPSILON);
         let (mut worst_series, mut worst_exact, mut series) = (0.0_f64, 0.0_f64, 0);
         let mut reference = Bearing::at(0.7);

@@ -698,15 +698,8 @@ mod tests {
     #[test]
     #[cfg_attr(miri, ignore = "heavy under Miri: 20 000 exponentials in f64")]
     fn propagate_matches_the_exponential_in_f64() {
-        let mut x = 0x853c_49e6_748f_ea9b_u64;
-        let mut unit = move || {
-            x ^= x << 13;
-            x ^= x >> 7;
-            x ^= x << 17;
-            #[allow(clippy::cast_precision_loss)]
-            let v = (x >> 40) as f32 / (1u64 << 24) as f32;
-            v
-        };
+        let mut rng = crate::rand::Rng::new(0x853c_49e6);
+        let mut unit = move || rng.uniform();
         let mut worst = 0.0_f64;
         for _ in 0..10_000 {
             let k = 0.5 + 19.5 * unit();
