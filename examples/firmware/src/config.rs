@@ -58,7 +58,8 @@ pub const fn run_seed(seed: u64, run: u32) -> u64 {
     )
 }
 
-/// `Scenario::supervisor_config()` of the default scenario: the library's
+/// `Scenario::supervisor_config()` of the paper's scenario
+/// (`examples/scenarios/paper.toml`, the MRAC and its tolerance rule): the library's
 /// defaults, except that the runner ends identification itself
 /// (`refine_for: None`) and clamps `dt` to three periods.
 #[must_use]
