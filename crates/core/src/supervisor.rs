@@ -209,7 +209,7 @@ pub enum Convergence {
     /// * its std shrank (information arrived: a robot at rest settles
     ///   trivially and does not converge);
     /// * for an identifier with a model bound
-    ///   ([`Identifier::geometry`](crate::identifier::Identifier::geometry)),
+    ///   ([`Identifier::geometry`]),
     ///   its std is at most `consistency` (`>= 1`) times that bound, i.e. the
     ///   headings fit the noise model (a mean normalised innovation squared
     ///   of at most `consistency²`).
