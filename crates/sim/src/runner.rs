@@ -903,7 +903,10 @@ pub(crate) fn identification_phase<S: Stack>(
         let v = f64::from(id.base_mm_s)
             + f64::from(id.amplitude_mm_s)
                 * (std::f64::consts::TAU * t / f64::from(id.period_s)).sin();
-        let w = weave * (std::f64::consts::TAU * t / f64::from(id.weave_period_s)).sin();
+        // A cosine, so that the heading it makes (its integral) swings about
+        // the start's: a sine would turn the robot one way for half a
+        // period and leave it veering off the wall by 6 % of the distance.
+        let w = weave * (std::f64::consts::TAU * t / f64::from(id.weave_period_s)).cos();
         let turn = id.turn_mm_s;
         #[allow(clippy::cast_possible_truncation)]
         let target = match stage {

@@ -475,7 +475,7 @@ pub struct IdentifySection {
     /// known.
     pub identifier: String,
     /// Weave of the identification run: the tracks are commanded
-    /// `∓ weave_mm_s·sin(2πt/weave_period_s)` apart about their common
+    /// `∓ weave_mm_s·cos(2πt/weave_period_s)` apart about their common
     /// speed, so that the heading swings (±3° on the paper's robot at 8 mm/s)
     /// and the gauge is excited as well as `C_R`, mm/s. Default: 8 for
     /// `"joint"` along the wall (0 out and back: the turn excites the

@@ -577,7 +577,7 @@ pub const KEYS: &[Key] = &[
         "identify.weave_mm_s",
         "mm/s",
         closed(0.0, 1000.0),
-        "Weave: the tracks commanded `∓ weave_mm_s·sin(2πt/weave_period_s)` apart, so the heading swings and the gauge is excited. Default 8 for `joint` along the wall (0 out and back, where the turn excites the gauge), 0 for `mrac` and `rls` (which need a straight run).",
+        "Weave: the tracks commanded `∓ weave_mm_s·cos(2πt/weave_period_s)` apart, so the heading swings and the gauge is excited. Default 8 for `joint` along the wall (0 out and back, where the turn excites the gauge), 0 for `mrac` and `rls` (which need a straight run).",
     ),
     key(
         "identify.weave_period_s",
