@@ -207,7 +207,9 @@ pub enum Convergence {
     ///   for `C_R` and, when identified, the gauge (it has settled: a
     ///   transient or a drifting model moves it by more);
     /// * its std shrank (information arrived: a robot at rest settles
-    ///   trivially and does not converge);
+    ///   trivially and does not converge; for an identifier with a model
+    ///   bound, the bound shrank: the consistency scaling is not
+    ///   information);
     /// * for an identifier with a model bound
     ///   ([`Identifier::geometry`](crate::identifier::Identifier::geometry)),
     ///   its std is at most `consistency` (`>= 1`) times that bound, i.e. the
@@ -244,28 +246,38 @@ struct Checkpoint {
     at: Instant,
     c_r: f32,
     c_r_std: f32,
+    /// The std that only information shrinks: the model bound of an
+    /// identifier that has one, else `c_r_std`.
+    information_std: f32,
     gauge_mm: f32,
     gauge_std_mm: f32,
 }
 
 impl Checkpoint {
-    fn of(at: Instant, c: &Calibration) -> Option<Self> {
+    /// The checkpoint of `c` at `at`, with the identifier's model bound
+    /// `bound` of `std(C_R)` when it has one.
+    fn of(at: Instant, c: &Calibration, bound: Option<f32>) -> Option<Self> {
+        let c_r_std = c.c_r_std?;
         Some(Self {
             at,
             c_r: c.c_r(),
-            c_r_std: c.c_r_std?,
+            c_r_std,
+            information_std: bound.unwrap_or(c_r_std),
             gauge_mm: c.gauge_mm.unwrap_or(0.0),
             gauge_std_mm: c.gauge_std_mm.unwrap_or(0.0),
         })
     }
 
     /// `self` (now) has settled since `then`: moved by at most `sigmas` of
-    /// its std, and its std shrank.
+    /// its std, and information arrived. The model bound judges the
+    /// information, not the reported std: a consistency scaling that
+    /// relaxes as the noise is learnt shrinks the reported std of a robot
+    /// at rest.
     fn settled_since(&self, then: &Self, sigmas: f32) -> bool {
         let within = |now: f32, before: f32, std: f32| libm::fabsf(now - before) <= sigmas * std;
         within(self.c_r, then.c_r, self.c_r_std)
             && within(self.gauge_mm, then.gauge_mm, self.gauge_std_mm)
-            && self.c_r_std < then.c_r_std
+            && self.information_std < then.information_std
     }
 }
 
@@ -913,17 +925,16 @@ impl<I: Identifier> Supervisor<I> {
                     sigmas,
                     consistency,
                 } => {
-                    let consistent = self
-                        .identifier
-                        .geometry()
-                        .is_none_or(|g| g.c_r_std <= consistency * g.c_r_std_bound);
+                    let geometry = self.identifier.geometry();
+                    let consistent =
+                        geometry.is_none_or(|g| g.c_r_std <= consistency * g.c_r_std_bound);
                     let reference = self
                         .checkpoints
                         .iter()
                         .flatten()
                         .rev()
                         .find(|k| now.saturating_duration_since(k.at) >= window);
-                    let settled = Checkpoint::of(now, c)
+                    let settled = Checkpoint::of(now, c, geometry.map(|g| g.c_r_std_bound))
                         .zip(reference)
                         .is_some_and(|(n, then)| n.settled_since(then, sigmas));
                     consistent && settled
@@ -940,7 +951,11 @@ impl<I: Identifier> Supervisor<I> {
         let due = newest.is_none_or(|t| {
             now.saturating_duration_since(t) >= Duration::from_micros(window.as_micros() / 2)
         });
-        if let (true, Some(k)) = (due, Checkpoint::of(now, c)) {
+        if !due {
+            return;
+        }
+        let bound = self.identifier.geometry().map(|g| g.c_r_std_bound);
+        if let Some(k) = Checkpoint::of(now, c, bound) {
             self.checkpoints.rotate_left(1);
             if let Some(last) = self.checkpoints.last_mut() {
                 *last = Some(k);

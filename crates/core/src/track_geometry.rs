@@ -304,6 +304,17 @@ pub const WALK_HYPOTHESES: usize = 8;
 pub const WALK_GRID_PER_MM: [f32; WALK_HYPOTHESES] =
     [0.0, 1e-11, 3.16e-11, 1e-10, 3.16e-10, 1e-9, 3.16e-9, 1e-8];
 
+/// The prior of the heading noise's scale `κ = 1` (the source's reported
+/// std is right) weighs as much as this many headings whose innovation is
+/// all sensor noise: enough that the first innovations (one `χ²(1)` draw
+/// each) cannot throw it far, few enough that 60 s of sonar pairs
+/// (≈ 700 headings) learn it to a few per cent.
+pub const NOISE_PRIOR_HEADINGS: f32 = 4.0;
+
+/// The range of the heading noise's scale `κ` (on the reported variance,
+/// dimensionless): a reported std from 10× too large to 10× too small.
+pub const NOISE_SCALE_RANGE: (f32, f32) = (1e-2, 1e2);
+
 /// Prior knowledge of the geometry: a mean and a standard deviation for
 /// each parameter.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -334,6 +345,13 @@ pub struct EstimatorConfig {
     /// (multiple-model estimation), so the level is learnt from the data.
     /// Equal values make it one filter.
     pub walk_grid_per_mm: [f32; WALK_HYPOTHESES],
+    /// Whether the white heading noise's scale is learnt from the
+    /// innovations (module docs, *The heading noise*): each heading's
+    /// reported variance is multiplied by the scale `κ` the innovations
+    /// support, so a source whose reported std is 3× too large or too
+    /// small neither biases the estimate nor makes its std dishonest.
+    /// `false` takes every reported std at its word (`κ = 1`).
+    pub learn_heading_noise: bool,
     /// Largest heading standard deviation used, rad, `> 0`.
     pub max_heading_std_rad: f32,
     /// An innovation beyond this many of its standard deviations is a glitch
@@ -348,9 +366,9 @@ impl EstimatorConfig {
     /// Defaults for a robot of nominal gauge `nominal_gauge_mm` (mm): prior
     /// `C_R = 1 ± 0.05` and the nominal gauge ± 50 % (skid steering expands
     /// it by up to about 1.6), the heading's random walk learnt among
-    /// [`WALK_GRID_PER_MM`], headings up to 0.05 rad (≈ 3°) of standard
-    /// deviation, a 6-sigma glitch gate, re-anchoring after 5 glitches in a
-    /// row.
+    /// [`WALK_GRID_PER_MM`], the heading noise's scale learnt, headings up
+    /// to 0.05 rad (≈ 3°) of standard deviation, a 6-sigma glitch gate,
+    /// re-anchoring after 5 glitches in a row.
     #[must_use]
     pub const fn new(nominal_gauge_mm: f32) -> Self {
         Self {
@@ -362,6 +380,7 @@ impl EstimatorConfig {
             },
             walk: HeadingWalk::NONE,
             walk_grid_per_mm: WALK_GRID_PER_MM,
+            learn_heading_noise: true,
             max_heading_std_rad: 0.05,
             gate_sigma: 6.0,
             max_consecutive_rejects: 5,
@@ -473,6 +492,15 @@ pub struct GeometryEstimate {
     /// The heading's random walk per mm driven that the headings support,
     /// rad²/mm (the likelihood-weighted mean of the hypotheses).
     pub walk_per_mm: f32,
+    /// The scale `κ` on the reported heading variances that the
+    /// innovations support (dimensionless; the likelihood-weighted mean of
+    /// the hypotheses): 1 when the source's reported std is right, 9 when
+    /// it is 3× too small. 1 when [`EstimatorConfig::learn_heading_noise`]
+    /// is off.
+    pub heading_noise_scale: f32,
+    /// The heading noise the estimator uses: `√(κ·mean reported
+    /// variance)` over the updates, rad (`NaN` before any update).
+    pub heading_std_rad: f32,
     /// Headings that updated the estimate.
     pub updates: u32,
     /// Headings rejected as glitches.
@@ -494,9 +522,42 @@ struct Hypothesis {
     /// Log-likelihood of the headings so far, relative to the best
     /// hypothesis (so `<= 0`, and 0 for the best).
     log_lik: f32,
+    /// The heading noise's scale: `Σ w·(ν² − P)/r` and `Σ w` over the
+    /// updates, `w` each innovation's relative information (module docs).
+    noise_sum: f32,
+    noise_weight: f32,
 }
 
 impl Hypothesis {
+    /// The scale `κ` on the reported heading variances (dimensionless):
+    /// the prior's [`NOISE_PRIOR_HEADINGS`] at 1 and the weighted
+    /// innovations, inside [`NOISE_SCALE_RANGE`].
+    fn noise_scale(&self) -> f32 {
+        let (lo, hi) = NOISE_SCALE_RANGE;
+        let k =
+            (NOISE_PRIOR_HEADINGS + self.noise_sum) / (NOISE_PRIOR_HEADINGS + self.noise_weight);
+        // NaN (never: both sums are finite and the weight >= 0) is the prior.
+        if k.is_nan() {
+            1.0
+        } else {
+            crate::num::clamp(k, lo, hi)
+        }
+    }
+
+    /// Learns the noise scale from innovation `nu` (rad) of a heading of
+    /// reported variance `r` (rad²) with predicted heading variance `p_tt`
+    /// (rad²) and innovation variance `s = p_tt + κ·r`.
+    fn learn_noise(&mut self, nu: f32, p_tt: f32, r: f32, s: f32) {
+        // (ν² − P)/r is an unbiased estimate of κ whose variance is
+        // 2·(S/r)²; weighted by its information relative to a heading
+        // that is all sensor noise, (κ·r/S)², so that an innovation the
+        // prediction dominates (a closure) teaches nothing.
+        let relative = self.noise_scale() * r / s;
+        let w = relative * relative;
+        self.noise_sum += w * (nu * nu - p_tt) / r;
+        self.noise_weight += w;
+    }
+
     /// The heading and covariance propagated over the pending interval:
     /// `θ + g·A + h·C`, `F·P·Fᵀ + Q` with `F = [[1, A, C], [0, 1, 0], [0, 0, 1]]`.
     fn predicted(&self, pending: Regressors, walk: f32) -> (f32, [f32; 6]) {
@@ -538,6 +599,8 @@ impl Hypothesis {
             && self.gains.g.is_finite()
             && self.gains.h.is_finite()
             && self.log_lik.is_finite()
+            && self.noise_sum.is_finite()
+            && self.noise_weight.is_finite()
             && self.p.iter().all(|x| x.is_finite())
     }
 }
@@ -560,6 +623,8 @@ pub struct GeometryEstimator {
     glitches: u32,
     invalid: u32,
     nis_sum: f32,
+    /// Σ of the used headings' reported variances, rad².
+    variance_sum: f32,
     last: Option<Measurement>,
 }
 
@@ -581,6 +646,8 @@ impl GeometryEstimator {
             gains,
             p: [UNKNOWN_VARIANCE, 0.0, 0.0, gg, gh, hh],
             log_lik: 0.0,
+            noise_sum: 0.0,
+            noise_weight: 0.0,
         };
         Ok(Self {
             config,
@@ -594,6 +661,7 @@ impl GeometryEstimator {
             glitches: 0,
             invalid: 0,
             nis_sum: 0.0,
+            variance_sum: 0.0,
             last: None,
         })
     }
@@ -695,7 +763,7 @@ impl GeometryEstimator {
             for h in &mut self.hypotheses {
                 let [_, _, _, gg, gh, hh] = h.p;
                 h.theta = heading.rad;
-                h.p = [r, 0.0, 0.0, gg, gh, hh];
+                h.p = [h.noise_scale() * r, 0.0, 0.0, gg, gh, hh];
             }
             self.anchored = true;
             self.clear_pending();
@@ -706,7 +774,7 @@ impl GeometryEstimator {
         let best = self.best();
         let walk = |h: &Hypothesis| self.pending_walk + h.per_mm * self.pending_mm;
         let (theta, p) = best.predicted(self.pending, walk(&best));
-        let s = p[0] + r;
+        let s = p[0] + best.noise_scale() * r;
         let innovation = wrap_angle(heading.rad - theta);
         let nis = innovation * innovation / s;
         // A NaN NIS (an infinite innovation variance) is a glitch too.
@@ -723,18 +791,23 @@ impl GeometryEstimator {
         let before = self.clone();
         let mut top = f32::NEG_INFINITY;
         let (pending, walks) = (self.pending, self.hypotheses.map(|h| walk(&h)));
+        let learn = self.config.learn_heading_noise;
         for (h, w) in self.hypotheses.iter_mut().zip(walks) {
             let (theta, p) = h.predicted(pending, w);
-            let s = p[0] + r;
+            let s = p[0] + h.noise_scale() * r;
             let nu = wrap_angle(heading.rad - theta);
             h.log_lik -= 0.5 * (libm::logf(s) + nu * nu / s);
             h.update(theta, p, nu, s);
+            if learn {
+                h.learn_noise(nu, p[0], r, s);
+            }
             top = top.max(h.log_lik);
         }
         for h in &mut self.hypotheses {
             h.log_lik -= top;
         }
         self.nis_sum += nis;
+        self.variance_sum += r;
         self.updates = self.updates.saturating_add(1);
         self.consecutive_rejects = 0;
         self.clear_pending();
@@ -754,15 +827,17 @@ impl GeometryEstimator {
     pub fn estimate(&self) -> GeometryEstimate {
         let b_n = self.config.nominal_gauge_mm;
         let (mut total, mut g, mut h, mut walk) = (0.0_f32, 0.0_f32, 0.0_f32, 0.0_f32);
+        let mut kappa = 0.0_f32;
         for x in &self.hypotheses {
             let w = libm::expf(x.log_lik);
             total += w;
             g += w * x.gains.g;
             h += w * x.gains.h;
             walk += w * x.per_mm;
+            kappa += w * x.noise_scale();
         }
         // The best hypothesis has weight 1, so total >= 1.
-        let (g, h, walk) = (g / total, h / total, walk / total);
+        let (g, h, walk, kappa) = (g / total, h / total, walk / total, kappa / total);
         let (mut gg, mut gh, mut hh) = (0.0_f32, 0.0_f32, 0.0_f32);
         for x in &self.hypotheses {
             let w = libm::expf(x.log_lik) / total;
@@ -781,12 +856,12 @@ impl GeometryEstimator {
         let cov_cb = db_dg * (dc_dg * gg + dc_dh * gh);
         let (c_r_std_bound, gauge_std_bound_mm) =
             (libm::sqrtf(var_c.max(0.0)), libm::sqrtf(var_b.max(0.0)));
-        let nis_mean = if self.updates == 0 {
-            f32::NAN
+        let (nis_mean, heading_std_rad) = if self.updates == 0 {
+            (f32::NAN, f32::NAN)
         } else {
             #[allow(clippy::cast_precision_loss)]
             let n = self.updates as f32;
-            self.nis_sum / n
+            (self.nis_sum / n, libm::sqrtf(kappa * self.variance_sum / n))
         };
         let scale = if nis_mean > 1.0 {
             libm::sqrtf(nis_mean)
@@ -812,6 +887,8 @@ impl GeometryEstimator {
             gauge_std_mm: gauge_std_bound_mm * scale,
             correlation,
             walk_per_mm: self.config.walk.per_mm + walk,
+            heading_noise_scale: kappa,
+            heading_std_rad,
             updates: self.updates,
             glitches: self.glitches,
             invalid: self.invalid,
@@ -1086,6 +1163,72 @@ mod tests {
             }
             other => panic!("{other:?}"),
         }
+    }
+
+    /// A weave along a wall (20 ± 8 mm/s, 60 s, a heading every 80 ms)
+    /// of a robot whose heading random-walks by 1e-9 rad²/mm, seen by a
+    /// heading source of 0.1° whose reported std is 3× too large or too
+    /// small: the learnt scale is the truth's `1/9` or `9` within 30 %,
+    /// and over 8 seeds `C_R` is within its reported std's expectations
+    /// (rms z in [0.6, 1.6]). Taking the too-small std at its word (the
+    /// scale not learnt), the filter explains the excess by the walk and
+    /// its std is pessimistic: rms z below 0.6.
+    #[test]
+    fn a_wrong_heading_noise_belief_is_learnt_from_the_innovations() {
+        let truth = Geometry {
+            c_r: 1.004,
+            gauge_mm: 720.0,
+        };
+        let sigma = 0.1_f32.to_radians();
+        let run = |seed: u64, belief: f32, learn: bool| {
+            let mut config = EstimatorConfig::new(B);
+            config.learn_heading_noise = learn;
+            let mut est = GeometryEstimator::new(config).unwrap();
+            let mut rng = crate::rand::Rng::new(seed);
+            let dt = Duration::from_millis(80);
+            let mut theta = 0.0_f32;
+            let heading = |theta: f32, rng: &mut crate::rand::Rng| Heading {
+                rad: theta + sigma * rng.normal(),
+                std_rad: belief * sigma,
+            };
+            est.measure(heading(theta, &mut rng)).unwrap();
+            for k in 0..750 {
+                #[allow(clippy::cast_precision_loss)]
+                let t = k as f32 * 0.08;
+                let w = 8.0 * libm::sinf(core::f32::consts::TAU * t / 16.0);
+                let d = Tracks::new((20.0 - w) * 0.08, (20.0 + w) * 0.08);
+                let driven = 0.5 * d.sum();
+                theta +=
+                    truth.heading_increment_rad(d, B) + libm::sqrtf(1e-9 * driven) * rng.normal();
+                est.advance(d, dt).unwrap();
+                est.measure(heading(theta, &mut rng)).unwrap();
+            }
+            est.estimate()
+        };
+        let rms_z = |belief: f32, learn: bool| {
+            let mut sum = 0.0_f32;
+            for seed in 1..=8 {
+                let e = run(seed, belief, learn);
+                if learn {
+                    let expected = 1.0 / (belief * belief);
+                    assert!(
+                        (e.heading_noise_scale / expected - 1.0).abs() < 0.3,
+                        "belief {belief}x, seed {seed}: scale {} vs {expected}",
+                        e.heading_noise_scale
+                    );
+                    assert!((e.heading_std_rad / sigma - 1.0).abs() < 0.15, "{e:?}");
+                }
+                let z = (e.geometry.c_r - truth.c_r) / e.c_r_std;
+                sum += z * z;
+            }
+            libm::sqrtf(sum / 8.0)
+        };
+        for belief in [3.0, 1.0 / 3.0] {
+            let z = rms_z(belief, true);
+            assert!((0.6..=1.6).contains(&z), "belief {belief}x: rms z {z}");
+        }
+        let z = rms_z(1.0 / 3.0, false);
+        assert!(z < 0.6, "the belief taken at its word: rms z {z}");
     }
 
     #[test]
