@@ -4,7 +4,12 @@
 //! ```sh
 //! cargo run --release -p crosstrack-sim --example unseen -- 100          # the default (joint) identification
 //! cargo run --release -p crosstrack-sim --example unseen -- 100 mrac     # the paper's, told the nominal gauge
+//! cargo run --release -p crosstrack-sim --example unseen -- 100 joint 3  # the sonar noise believed 3x the plant's
 //! ```
+//!
+//! The third argument sets `[controller] sonar_range_std_mm` to that
+//! multiple of the plant's range noise (default: the scenario's, the
+//! sensor's published accuracy).
 //!
 //! Prints the bias of the identified `C_R` in its own reported std, the
 //! spread against the reported std, the convergence times, and the hybrid
@@ -28,6 +33,16 @@ fn main() -> ExitCode {
     let mut base = Scenario::default();
     if let Some(identifier) = args.next() {
         base.identify.identifier = identifier;
+    }
+    let belief: Option<f32> = args.next().and_then(|a| a.parse().ok());
+    if let Some(factor) = belief {
+        match base.plant_config() {
+            Ok(p) => base.controller.sonar_range_std_mm = factor * p.sonar.noise_mm,
+            Err(e) => {
+                eprintln!("unseen: {e}");
+                return ExitCode::FAILURE;
+            }
+        }
     }
     let rows = match unseen(&base, seeds, &|| {}) {
         Ok(rows) => rows,
@@ -57,8 +72,8 @@ fn main() -> ExitCode {
         .map(|r| r.contour_mm / r.contour_floor_mm)
         .collect();
     println!(
-        "identifier `{}`, {seeds} unseen plants",
-        base.identify.identifier
+        "identifier `{}`, {seeds} unseen plants, sonar range noise believed {:.3} mm",
+        base.identify.identifier, base.controller.sonar_range_std_mm
     );
     println!(
         "identified: {} of {seeds}; converged: {} (at {} s)",

@@ -16,20 +16,25 @@ use crosstrack_hal::track_drive::{self, Mode, TrackDrive};
 
 use crate::plant::{Plant, SonarConfig};
 
-/// The twin-sonar estimator configured for the simulated sonars: the same
-/// mounting, effective range and range noise.
+/// The twin-sonar estimator for the simulated sonars as a user configures
+/// it: the same mounting and effective range (measured and read off the
+/// datasheet), and the range noise the user believes, `range_std_mm` (mm,
+/// `[controller] sonar_range_std_mm`), never the plant's own: each
+/// heading's reported std follows from it, and the joint estimator learns
+/// how far off it is (`crosstrack_core::track_geometry`).
 ///
 /// # Errors
-/// The estimator's, for a configuration it refuses.
+/// The estimator's, for a configuration it refuses (a range noise outside
+/// `[1e-3, 1e3]` mm).
 pub fn sonar_estimator(
     sonar: &SonarConfig,
+    range_std_mm: f32,
 ) -> Result<crosstrack_sonar::TwinSonar, crosstrack_sonar::ConfigError> {
     crosstrack_sonar::TwinSonar::new(crosstrack_sonar::SonarConfig {
         mounting: sonar.mounting,
         min_range_mm: sonar.min_range_mm,
         max_range_mm: sonar.max_range_mm,
-        // A noise-free simulation still needs a positive std for the identifier.
-        range_std_mm: sonar.noise_mm.max(1e-3),
+        range_std_mm,
         ..crosstrack_sonar::SonarConfig::default()
     })
 }

@@ -276,6 +276,14 @@ pub struct JointDiagnostics {
     /// The heading random-walk level learnt from the data, rad² per mm of
     /// track travel.
     pub walk_rad2_per_mm: f64,
+    /// The scale on the reported heading variances that the innovations
+    /// support (dimensionless: 1 when the sonars' configured range noise,
+    /// `controller.sonar_range_std_mm`, is right; 9 when it is 3× too
+    /// small).
+    pub heading_noise_scale: f64,
+    /// The white heading noise the estimator used, `√(scale · mean
+    /// reported variance)`, rad.
+    pub heading_std_rad: f64,
     /// Headings used.
     pub updates: u32,
     /// Headings rejected by the glitch gate.

@@ -436,9 +436,11 @@ fn invalid_config(key: &'static str, e: &crosstrack_core::Error) -> ScenarioErro
 /// The twin-sonar estimator for the scenario's sonars.
 fn estimator(s: &Scenario) -> Result<TwinSonar, ScenarioError> {
     let plant = s.plant_config()?;
-    crate::devices::sonar_estimator(&plant.sonar).map_err(|e| ScenarioError::Invalid {
-        key: "sonar",
-        reason: e.to_string(),
+    crate::devices::sonar_estimator(&plant.sonar, s.sonar_range_std_mm()?).map_err(|e| {
+        ScenarioError::Invalid {
+            key: "sonar",
+            reason: e.to_string(),
+        }
     })
 }
 
@@ -1010,6 +1012,8 @@ pub(crate) fn identification_phase<S: Stack>(
             c_r_std_bound: f64::from(g.c_r_std_bound),
             nis_mean: f64::from(g.nis_mean),
             walk_rad2_per_mm: f64::from(g.walk_per_mm),
+            heading_noise_scale: f64::from(g.heading_noise_scale),
+            heading_std_rad: f64::from(g.heading_std_rad),
             updates: g.updates,
             glitches: g.glitches,
         }

@@ -648,6 +648,14 @@ pub struct ControllerSection {
     /// `plant.k_l`, `k_r`, `tau_l_s`, `tau_r_s`: the truth, for experiments
     /// that compare against it).
     pub drive_gains: String,
+    /// The sonars' range noise the controller believes, 1-σ per echo, mm:
+    /// what the twin-sonar estimator reports each heading's std from
+    /// (`crate::devices::sonar_estimator`). The default is the sensor's
+    /// published accuracy, `crosstrack_sonar::SonarConfig::default()`
+    /// (1.037 mm: the paper's 0.1° of heading over the 840 mm pair), not
+    /// the plant's `sonar.noise_deg`: a user reads a datasheet, and the
+    /// joint estimator learns from the innovations how far off it is.
+    pub sonar_range_std_mm: f32,
 }
 
 impl Default for ControllerSection {
@@ -661,6 +669,7 @@ impl Default for ControllerSection {
             period_ms: 30.0,
             gauge_mm: None,
             drive_gains: "fitted".to_string(),
+            sonar_range_std_mm: crosstrack_sonar::SonarConfig::default().range_std_mm,
         }
     }
 }
@@ -1029,6 +1038,7 @@ impl Scenario {
         millis("controller.period_ms", self.controller.period_ms)?;
         self.controller_gauge_mm()?;
         self.drive_gains()?;
+        self.sonar_range_std_mm()?;
         self.faults_config()?;
         Ok(())
     }
@@ -1509,6 +1519,18 @@ impl Scenario {
             Some(g) => positive("controller.gauge_mm", g),
             None => positive("plant.gauge_mm", self.plant.gauge_mm),
         }
+    }
+
+    /// The sonars' range noise the controller believes, mm
+    /// (`[controller] sonar_range_std_mm`).
+    ///
+    /// # Errors
+    /// [`ScenarioError::Invalid`] for a value that is not positive.
+    pub fn sonar_range_std_mm(&self) -> Result<f32, ScenarioError> {
+        positive(
+            "controller.sonar_range_std_mm",
+            self.controller.sonar_range_std_mm,
+        )
     }
 
     /// The cross-coupled loop's configuration.

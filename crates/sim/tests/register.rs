@@ -102,6 +102,7 @@ fn the_24_bit_counter_wraps_both_ways_under_the_executive() {
     use crosstrack_core::time::Duration;
     use crosstrack_executive::{Control, Executive, ExecutiveConfig};
     use crosstrack_sim::devices::{SimSonar, sonar_estimator};
+    use crosstrack_sim::scenario::Scenario;
 
     let config = quiet();
     let per_100_mm = (100.0 * config.counts_per_mm()) as i64;
@@ -119,7 +120,11 @@ fn the_24_bit_counter_wraps_both_ways_under_the_executive() {
             drives.left,
             drives.right,
             SimSonar::new(stack.plant()),
-            sonar_estimator(&config.sonar).unwrap(),
+            sonar_estimator(
+                &config.sonar,
+                Scenario::default().controller.sonar_range_std_mm,
+            )
+            .unwrap(),
             control,
         )
         .unwrap();

@@ -103,9 +103,11 @@ pub fn executive_config() -> ExecutiveConfig {
 }
 
 /// The twin-sonar estimator's configuration for the simulated sonars
-/// (`crosstrack_sim::devices::sonar_estimator` of the default plant): the
-/// paper's 840 mm pair on the left, faces 362 mm from the centre line,
-/// 450–2000 mm, range noise for 0.1° of heading.
+/// (`crosstrack_sim::devices::sonar_estimator` of the default plant with
+/// the default `[controller] sonar_range_std_mm`): the paper's 840 mm pair
+/// on the left, faces 362 mm from the centre line, 450–2000 mm, and the
+/// sensor's published range noise (`SonarConfig::default()`'s, 0.1° of
+/// heading), not the plant's.
 #[must_use]
 pub fn sonar_config() -> SonarConfig {
     let baseline_mm = 840.0;
@@ -118,7 +120,6 @@ pub fn sonar_config() -> SonarConfig {
         },
         min_range_mm: 450.0,
         max_range_mm: 2000.0,
-        range_std_mm: (0.1_f32.to_radians() * baseline_mm / core::f32::consts::SQRT_2).max(1e-3),
         ..SonarConfig::default()
     }
 }

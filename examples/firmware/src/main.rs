@@ -179,7 +179,8 @@ fn check_configuration(plant: &PlantConfig) -> Result<(), Failure> {
     if model != config::MODEL {
         return Err(Failure::Mismatch("orientation model"));
     }
-    let estimator = sonar_estimator(&plant.sonar).map_err(|_| Failure::Mismatch("sonar"))?;
+    let estimator = sonar_estimator(&plant.sonar, config::sonar_config().range_std_mm)
+        .map_err(|_| Failure::Mismatch("sonar"))?;
     if *estimator.config() != config::sonar_config() {
         return Err(Failure::Mismatch("sonar estimator"));
     }
@@ -335,8 +336,11 @@ fn executive(
     control: Control<Id>,
     seed: u64,
 ) -> Result<Exec, Failure> {
-    let estimator = sonar_estimator(&plant.try_borrow()?.config().sonar)
-        .map_err(|_| Failure::Mismatch("sonar"))?;
+    let estimator = sonar_estimator(
+        &plant.try_borrow()?.config().sonar,
+        config::sonar_config().range_std_mm,
+    )
+    .map_err(|_| Failure::Mismatch("sonar"))?;
     let now = plant.try_borrow()?.truth().at;
     start::executive(
         config::executive_config(),

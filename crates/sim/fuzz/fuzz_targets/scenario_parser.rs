@@ -70,7 +70,10 @@ fn check(s: &Scenario) {
 
     // What the runner builds from them.
     Plant::new(plant.clone(), s.seed).unwrap_or_else(|e| fail("Plant::new", &e));
-    sonar_estimator(&plant.sonar).unwrap_or_else(|e| fail("sonar_estimator", &e));
+    let range_std = s
+        .sonar_range_std_mm()
+        .unwrap_or_else(|e| fail("sonar_range_std_mm", &e));
+    sonar_estimator(&plant.sonar, range_std).unwrap_or_else(|e| fail("sonar_estimator", &e));
     IndependentP::new(independent).unwrap_or_else(|e| fail("IndependentP::new", &e));
     let pi = CrossCoupledPi::new(coupling, Compensation::UNITY)
         .unwrap_or_else(|e| fail("CrossCoupledPi::new", &e));

@@ -761,6 +761,12 @@ pub const KEYS: &[Key] = &[
         Range::OneOf(&["fitted", "plant"]),
         "Where the controller's K and τ come from: `fitted` (least squares on a short excitation run, what a user can do) or `plant` (the truth).",
     ),
+    key(
+        "controller.sonar_range_std_mm",
+        "mm",
+        closed(0.01, 100.0),
+        "The sonars' 1-σ range noise the controller believes (each heading's reported std follows from it); default the sensor's published 1.037 mm (0.1° over the 840 mm pair), never the plant's `sonar.noise_deg`: the joint estimator learns how far off it is.",
+    ),
     // [stack]
     key(
         "stack.level",
