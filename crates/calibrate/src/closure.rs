@@ -229,8 +229,10 @@ fn heading_closures(
     #[allow(clippy::cast_possible_truncation)]
     let b_n = robot.gauge_mm as f32;
     // A closure's variance is estimated by the fit itself (restricted ML),
-    // so the estimator is told it: no random walk to learn on top.
+    // so the estimator is told it: no random walk, and no noise scale, to
+    // learn on top (one innovation per run could not tell them apart).
     let mut config = EstimatorConfig::with_known_walk(b_n, HeadingWalk::NONE);
+    config.learn_heading_noise = false;
     #[allow(clippy::cast_possible_truncation)]
     let std = (closure_std_rad / std::f64::consts::SQRT_2) as f32;
     config.max_heading_std_rad = config.max_heading_std_rad.max(2.0 * std);
