@@ -211,7 +211,7 @@ pub enum Convergence {
     ///   bound, the bound shrank: the consistency scaling is not
     ///   information);
     /// * for an identifier with a model bound
-    ///   ([`Identifier::geometry`](crate::identifier::Identifier::geometry)),
+    ///   ([`Identifier::geometry`]),
     ///   its std is at most `consistency` (`>= 1`) times that bound, i.e. the
     ///   headings fit the noise model (a mean normalised innovation squared
     ///   of at most `consistency²`).

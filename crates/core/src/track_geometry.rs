@@ -70,6 +70,25 @@
 //! level of [`WALK_GRID_PER_MM`], mixed by the likelihood of the headings
 //! ([`GeometryEstimate::walk_per_mm`] reports the level the data support).
 //!
+//! # The heading noise
+//!
+//! A heading's reported std is its source's belief (for the sonars, the
+//! range noise a user read off a datasheet), so the white noise is learnt
+//! too: each hypothesis scales every reported variance `r` by `κ`, and
+//! uses `κ·r` in the anchor, the glitch gate, the update and the
+//! likelihood. With `P` the predicted heading variance and `S = P + κ·r`
+//! the innovation's, `(ν² − P)/r` is an unbiased estimate of `κ` of
+//! variance `2·(S/r)²`; `κ` is their weighted mean, each weighted by its
+//! information relative to a heading that is all sensor noise,
+//! `(κ·r/S)²`, beside a prior `κ = 1` worth [`NOISE_PRIOR_HEADINGS`]
+//! headings, inside [`NOISE_SCALE_RANGE`]. Dense headings (`P ≪ κ·r`: the
+//! sonars' every pair) learn it within a few per cent in a minute; an
+//! innovation the prediction dominates (a closure over a whole run)
+//! teaches almost nothing, so it cannot confuse the white noise with the
+//! walk. [`GeometryEstimate::heading_noise_scale`] reports it; the
+//! consistency scaling of the std (mean NIS above 1) then sees only what
+//! the learnt noise and walk leave unexplained.
+//!
 //! # Robustness
 //!
 //! Headings may be wrapped or unwrapped: the innovation is wrapped to

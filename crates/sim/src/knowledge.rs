@@ -10,14 +10,23 @@
 //!   `χ·b` of skid steering;
 //! * drive-loop gains `K_L`, `K_R` and time constants `τ_L`, `τ_R`
 //!   **fitted** by least squares (`crosstrack_core::drive_fit`) on a short
-//!   excitation run of the robot before anything else, not the plant's own.
+//!   excitation run of the robot before anything else, not the plant's own;
+//! * the sonars' **published** range noise (`[controller]
+//!   sonar_range_std_mm`, default the sensor's 1.037 mm: 0.1° over the
+//!   840 mm pair), not the plant's `sonar.noise_deg`: the twin-sonar
+//!   estimator reports each heading's std from it
+//!   (`crate::devices::sonar_estimator`);
+//! * the heading's random-walk level and the white noise's true scale are
+//!   **learnt** from the headings by the joint estimator
+//!   (`crosstrack_core::track_geometry`: the walk by multiple models, the
+//!   noise from the innovations), never copied from the plant.
 //!
 //! `[controller] drive_gains = "plant"` hands the controller the plant's
-//! `K` and `τ` instead, and `[controller] gauge_mm` any gauge (the
-//! experiments that isolate one error source use them to give the truth).
-//! The heading noise and random-walk level the identifiers assume are not
-//! decided here (`[identify] rls_heading_diffusion`, and the sonar's range
-//! noise the estimator is configured with, `crate::devices::sonar_estimator`).
+//! `K` and `τ` instead, `[controller] gauge_mm` any gauge, and
+//! `[identify] walk_rad2_per_mm` a known walk level (the experiments that
+//! isolate one error source use them to give the truth). The paper's
+//! identifiers of `B_p` take the heading noise as configured
+//! (`[identify] rls_heading_diffusion`).
 //!
 //! # The excitation run
 //!
