@@ -88,12 +88,24 @@ impl Duration {
     /// result is the same as `(µs / 10⁶) as f32 + (µs % 10⁶) as f32 · 10⁻⁶`
     /// computed in `u64`, bit for bit (the tests compare them).
     #[must_use]
+    #[inline]
     #[allow(clippy::cast_precision_loss)]
     pub fn as_secs_f32(self) -> f32 {
+        // Below a second the whole part is 0 and `0.0 + f` is `f`: the
+        // control periods take one conversion and one multiplication, inlined
+        // (the call and the registers the longer spans need cost more than
+        // the conversion itself).
+        match u32::try_from(self.micros) {
+            Ok(us) if us < 1_000_000 => us as f32 * 1e-6,
+            _ => self.long_as_secs_f32(),
+        }
+    }
+
+    /// [`Duration::as_secs_f32`] from a second on (s).
+    #[inline(never)]
+    #[allow(clippy::cast_precision_loss)]
+    fn long_as_secs_f32(self) -> f32 {
         let (whole, frac) = match u32::try_from(self.micros) {
-            // Below a second the whole part is 0 and `0.0 + f` is `f`: the
-            // control periods take one conversion and one multiplication.
-            Ok(us) if us < 1_000_000 => return us as f32 * 1e-6,
             // Below 2³² µs (71 minutes) the hardware divider does it.
             Ok(us) => ((us / 1_000_000) as f32, us % 1_000_000),
             Err(_) => {

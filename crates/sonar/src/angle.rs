@@ -43,8 +43,8 @@ impl SinCos {
         let t2 = t * t;
         if t2.is_infinite() {
             return Self {
-                sin: libm::copysignf(1.0, t),
-                cos: 1.0 / libm::fabsf(t),
+                sin: 1.0_f32.copysign(t),
+                cos: 1.0 / t.abs(),
             };
         }
         let r = crosstrack_fpu::sqrtf(1.0 + t2);
@@ -140,7 +140,7 @@ impl Turn {
     /// rounding (`2⁻²⁴ = 6e-8`): the result is exact to a few ulp (the tests
     /// check it against `libm`).
     pub(crate) fn new(rad: f32) -> Self {
-        let in_range = libm::fabsf(rad) <= core::f32::consts::PI; // false for NaN
+        let in_range = rad.abs() <= core::f32::consts::PI; // false for NaN
         if !in_range {
             return Self {
                 rad,

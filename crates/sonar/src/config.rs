@@ -234,12 +234,17 @@ impl SonarConfig {
     /// `true` when `motion` is finite and within the plausible limits.
     #[must_use]
     pub fn motion_is_plausible(&self, motion: Motion) -> bool {
-        within(motion.speed_mm_s, -self.max_speed_mm_s, self.max_speed_mm_s)
-            && within(
-                motion.yaw_rate_rad_s,
-                -self.max_yaw_rate_rad_s,
-                self.max_yaw_rate_rad_s,
-            )
+        motion.speed_mm_s.is_finite()
+            && motion.yaw_rate_rad_s.is_finite()
+            && self.motion_within_limits(motion)
+    }
+
+    /// [`SonarConfig::motion_is_plausible`] for a validated configuration:
+    /// its limits are finite, so `|x| <= limit` is false for a NaN or an
+    /// infinite `x` as well (the estimator's per-ping check).
+    pub(crate) fn motion_within_limits(&self, motion: Motion) -> bool {
+        motion.speed_mm_s.abs() <= self.max_speed_mm_s
+            && motion.yaw_rate_rad_s.abs() <= self.max_yaw_rate_rad_s
     }
 }
 

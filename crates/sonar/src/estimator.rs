@@ -446,13 +446,42 @@ struct SensorState {
     last_rejection: Option<Rejection>,
 }
 
-/// The last good heading: `φ` (rad, toward the wall) at `at`, and its
-/// `tan φ` (the pair's slope, for `sin φ` and `cos φ` without trigonometry).
+/// The last good heading: `φ` (rad, toward the wall) at `at`, with its sine
+/// and cosine (those of the pair's slope, kept so that carrying the
+/// reference forward on every ping needs no square root).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct Reference {
     phi: f32,
-    slope: f32,
+    sc: SinCos,
     at: Instant,
+}
+
+/// What every ping needs of the configuration, computed once.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Derived {
+    /// `x_i` of the front and rear sensors, mm.
+    front_x_mm: f32,
+    rear_x_mm: f32,
+    /// `σ_r²`, mm².
+    range_var_mm2: f32,
+}
+
+impl Derived {
+    const fn of(config: &SonarConfig) -> Self {
+        Self {
+            front_x_mm: config.mounting.sensor_x_mm(SonarId::Front),
+            rear_x_mm: config.mounting.sensor_x_mm(SonarId::Rear),
+            range_var_mm2: config.range_std_mm * config.range_std_mm,
+        }
+    }
+
+    /// `x_i` of `sensor`, mm.
+    const fn x_mm(&self, sensor: SonarId) -> f32 {
+        match sensor {
+            SonarId::Front => self.front_x_mm,
+            SonarId::Rear => self.rear_x_mm,
+        }
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -490,6 +519,7 @@ const fn other(s: SonarId) -> SonarId {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TwinSonar {
     config: SonarConfig,
+    derived: Derived,
     front: SensorState,
     rear: SensorState,
     last_time: Option<Instant>,
@@ -520,6 +550,7 @@ impl TwinSonar {
 
     const fn fresh(config: SonarConfig) -> Self {
         Self {
+            derived: Derived::of(&config),
             config,
             front: SensorState {
                 track: None,
@@ -654,7 +685,7 @@ impl TwinSonar {
             resynced = true;
         }
         self.backwards_run = 0;
-        if !self.config.motion_is_plausible(motion) {
+        if !self.config.motion_within_limits(motion) {
             bump(&mut self.counters.invalid_motion);
             self.problem = Some(Quality::InvalidMotion);
             return Update::rejected(Rejection::InvalidMotion, resynced);
@@ -776,7 +807,7 @@ impl TwinSonar {
         // A reference older than a few seconds is unused; keep the sum bounded.
         self.yaw_since_reference = if yaw.is_finite() { yaw } else { 0.0 };
         if let Some(hold) = &mut self.hold {
-            let travel = hold.travel_mm + libm::fabsf(motion.speed_mm_s) * dt_s;
+            let travel = hold.travel_mm + motion.speed_mm_s.abs() * dt_s;
             hold.travel_mm = if travel.is_finite() { travel } else { f32::MAX };
         }
     }
@@ -813,7 +844,7 @@ impl TwinSonar {
         match self.reference {
             Some(r) if at.saturating_duration_since(r.at) <= self.config.step_reference_max_age => {
                 let yaw = self.yaw_since_reference;
-                let sc = SinCos::of_slope(r.slope).turned(&Turn::new(yaw));
+                let sc = r.sc.turned(&Turn::new(yaw));
                 (r.phi + yaw, sc)
             }
             _ => (0.0, SinCos::ZERO),
@@ -835,13 +866,13 @@ impl TwinSonar {
         let tau = signed_secs(now, then);
         let (phi_now, sc_now) = self.heading_hint(now);
         let turn = m.turn(motion, tau);
-        let x_i = m.sensor_x_mm(sensor);
+        let x_i = self.derived.x_mm(sensor);
         let travel_mm = motion.speed_mm_s * tau;
         let predicted = m.propagate_to(x_i, range_mm, phi_now, sc_now, &turn, travel_mm)?;
         // |φ| <= 1.4 here (checked by the propagation): cos φ >= 0.17.
-        let var = 2.0 * cfg.range_std_mm * cfg.range_std_mm
+        let var = 2.0 * self.derived.range_var_mm2
             + m.propagation_var_at(
-                sensor,
+                x_i,
                 predicted,
                 sc_now.sin / sc_now.cos,
                 tau,
@@ -881,7 +912,7 @@ impl TwinSonar {
             };
             return PingStatus::Acquired;
         };
-        if libm::fabsf(range_mm - predicted) <= gate {
+        if (range_mm - predicted).abs() <= gate {
             let confirmations = track
                 .confirmations
                 .saturating_add(1)
@@ -899,7 +930,7 @@ impl TwinSonar {
         let count = match state.candidate {
             Some(c) if at.saturating_duration_since(c.at) <= timeout => {
                 match self.predict(sensor, c.range_mm, c.at, at, motion) {
-                    Some((p, g)) if libm::fabsf(range_mm - p) <= g => c.count.saturating_add(1),
+                    Some((p, g)) if (range_mm - p).abs() <= g => c.count.saturating_add(1),
                     _ => 1,
                 }
             }
@@ -963,7 +994,7 @@ impl TwinSonar {
         let span = at.saturating_duration_since(track.at);
         let tau = span.as_secs_f32();
         let s = m.wall_side.sign();
-        let x_old = m.sensor_x_mm(older);
+        let x_old = self.derived.x_mm(older);
         let order = |old_mm: f32| match newer {
             SonarId::Front => (new_mm, old_mm),
             SonarId::Rear => (old_mm, new_mm),
@@ -994,10 +1025,10 @@ impl TwinSonar {
         let sc = SinCos::of_slope(slope);
         let mean = 0.5 * (f + r);
         let distance = m.centre_distance(mean, sc);
-        let var_new = cfg.range_std_mm * cfg.range_std_mm;
+        let var_new = self.derived.range_var_mm2;
         let var_old = var_new
             + m.propagation_var_at(
-                older,
+                x_old,
                 old_mm,
                 slope,
                 tau,
@@ -1009,18 +1040,18 @@ impl TwinSonar {
             SonarId::Rear => (var_old, var_new),
         };
         let (std_theta, std_distance) = m.stds_at(sc, mean, var_f, var_r);
-        let finite = theta.is_finite()
-            && distance.is_finite()
-            && std_theta.is_finite()
+        // `x·0` is ±0 for a finite `x` and NaN otherwise, and a NaN term
+        // makes the sum NaN: three finiteness checks in four instructions.
+        let finite = theta * 0.0 + distance * 0.0 + std_distance * 0.0 == 0.0
             && std_theta > 0.0
-            && std_distance.is_finite();
+            && std_theta <= f32::MAX;
         if !finite {
             return self.implausible_pair();
         }
 
         let confirmed = |t: Option<Track>| t.is_some_and(|t| t.confirmations >= cfg.confirm_after);
         let step = self.check_hold(phi, std_theta);
-        let quality = if libm::fabsf(theta) > cfg.max_heading_rad {
+        let quality = if theta.abs() > cfg.max_heading_rad {
             Quality::Implausible
         } else if !confirmed(self.state(newer).track) {
             Quality::Locking(newer)
@@ -1048,7 +1079,7 @@ impl TwinSonar {
             Quality::Good => {
                 bump(&mut self.counters.good);
                 self.problem = None;
-                self.reference = Some(Reference { phi, slope, at });
+                self.reference = Some(Reference { phi, sc, at });
                 self.yaw_since_reference = 0.0;
             }
             q => {
@@ -1090,7 +1121,7 @@ impl TwinSonar {
         } else {
             cfg.step_tolerance_rad
         };
-        if libm::fabsf(phi - expected) <= tolerance {
+        if (phi - expected).abs() <= tolerance {
             self.hold = None;
             None
         } else {

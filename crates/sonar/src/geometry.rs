@@ -237,7 +237,7 @@ impl Mounting {
     /// `x_i`: a sensor's position ahead of the body centre, mm
     /// (`x_m ± L/2`).
     #[must_use]
-    pub fn sensor_x_mm(&self, sensor: SonarId) -> f32 {
+    pub const fn sensor_x_mm(&self, sensor: SonarId) -> f32 {
         let half = 0.5 * self.baseline_mm;
         match sensor {
             SonarId::Front => self.longitudinal_offset_mm + half,
@@ -380,7 +380,7 @@ impl Mounting {
     ) -> f32 {
         let t = libm::tanf(self.wall_side.sign() * heading_rad);
         self.propagation_var_at(
-            sensor,
+            self.sensor_x_mm(sensor),
             range_mm,
             t,
             dt_s,
@@ -389,18 +389,18 @@ impl Mounting {
         )
     }
 
-    /// [`Mounting::propagation_var_mm2`] at the toward-wall angle `φ` given
-    /// by `tan φ` (dimensionless).
+    /// [`Mounting::propagation_var_mm2`] for the sensor at `x_i` (mm) at the
+    /// toward-wall angle `φ` given by `tan φ` (dimensionless).
     pub(crate) fn propagation_var_at(
         &self,
-        sensor: SonarId,
+        x_i: f32,
         range_mm: f32,
         t: f32,
         dt_s: f32,
         speed_std_mm_s: f32,
         yaw_rate_std_rad_s: f32,
     ) -> f32 {
-        let lever = (range_mm + self.lateral_offset_mm) * t - self.sensor_x_mm(sensor);
+        let lever = (range_mm + self.lateral_offset_mm) * t - x_i;
         let a = t * speed_std_mm_s;
         let b = lever * yaw_rate_std_rad_s;
         dt_s * dt_s * (a * a + b * b)
@@ -425,7 +425,7 @@ impl Mounting {
         // `atan2f` takes `atanf(y)` for `x = 1` before its `±π/2` branch.
         let beyond = ix != 0x3f80_0000 && (ix.wrapping_add(26 << 23) < iy || iy == 0x7f80_0000);
         let phi = if beyond {
-            libm::copysignf(core::f32::consts::FRAC_PI_2, y)
+            core::f32::consts::FRAC_PI_2.copysign(y)
         } else {
             libm::atanf(slope)
         };
@@ -485,7 +485,7 @@ impl Mounting {
         turn: &Turn,
         travel_mm: f32,
     ) -> Option<f32> {
-        let settled = libm::fabsf(slope) <= 5.0 && libm::fabsf(turn.rad) <= 0.02;
+        let settled = slope.abs() <= 5.0 && turn.rad.abs() <= 0.02;
         if !settled {
             // `atanf` is `phi_and_slope`'s angle wherever the check can
             // pass (its `±π/2` branch is far beyond ±1.4 rad).
@@ -523,7 +523,7 @@ impl Mounting {
 /// `true` when a range may be propagated at the toward-wall angle `phi`
 /// (rad): `|φ| ≤ 1.4` (false for NaN).
 fn propagates(phi: f32) -> bool {
-    libm::fabsf(phi) <= MAX_PROPAGATION_RAD
+    phi.abs() <= MAX_PROPAGATION_RAD
 }
 
 impl Default for Mounting {
@@ -720,7 +720,14 @@ mod tests {
                 let (st, sh) = m.stds_at(sc, 700.0, 2.0, 3.0);
                 let (lt, lh) = m.stds(s * phi, 700.0, 2.0, 3.0);
                 assert!((st - lt).abs() <= 4e-7 * lt && (sh - lh).abs() <= 4e-7 * lh);
-                let t = m.propagation_var_at(SonarId::Rear, r, m.slope(f, r), 0.08, 5.0, 0.01);
+                let t = m.propagation_var_at(
+                    m.sensor_x_mm(SonarId::Rear),
+                    r,
+                    m.slope(f, r),
+                    0.08,
+                    5.0,
+                    0.01,
+                );
                 let lt = m.propagation_var_mm2(SonarId::Rear, r, s * phi, 0.08, 5.0, 0.01);
                 assert!((t - lt).abs() <= 1e-5 * lt + 1e-12, "{theta}: {t} {lt}");
                 // The propagation to this pair's angle from the angle δ
