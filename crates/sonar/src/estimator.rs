@@ -813,13 +813,15 @@ impl TwinSonar {
     }
 
     fn classify(&self, echo: Echo) -> Result<f32, Rejection> {
+        // The validated limits are finite, so the range test alone passes
+        // no NaN or infinity; telling those apart waits for a failure.
         match echo {
             Echo::None => Err(Rejection::NoEcho),
-            Echo::Range(r) if !r.is_finite() => Err(Rejection::InvalidRange),
-            Echo::Range(r) if r < self.config.min_range_mm || r > self.config.max_range_mm => {
-                Err(Rejection::OutOfRange)
+            Echo::Range(r) if r >= self.config.min_range_mm && r <= self.config.max_range_mm => {
+                Ok(r)
             }
-            Echo::Range(r) => Ok(r),
+            Echo::Range(r) if r.is_finite() => Err(Rejection::OutOfRange),
+            Echo::Range(_) => Err(Rejection::InvalidRange),
         }
     }
 
@@ -885,15 +887,17 @@ impl TwinSonar {
         } else {
             cfg.gate_mm
         };
-        (predicted.is_finite() && gate.is_finite()).then_some((predicted, gate))
+        // `predicted` is finite (the propagation checked it); an infinite
+        // variance would give an infinite gate.
+        gate.is_finite().then_some((predicted, gate))
     }
 
     /// The outlier gate and the re-lock rule for a range within the
     /// effective range.
     fn gate(&mut self, sensor: SonarId, range_mm: f32, at: Instant, motion: Motion) -> PingStatus {
         let timeout = self.config.track_timeout;
-        let state = *self.state(sensor);
-        let prediction = state
+        let prediction = self
+            .state(sensor)
             .track
             .filter(|t| at.saturating_duration_since(t.at) <= timeout)
             .and_then(|t| {
@@ -927,7 +931,7 @@ impl TwinSonar {
             return PingStatus::Accepted;
         }
         // An outlier: does it continue a run of mutually consistent ones?
-        let count = match state.candidate {
+        let count = match self.state(sensor).candidate {
             Some(c) if at.saturating_duration_since(c.at) <= timeout => {
                 match self.predict(sensor, c.range_mm, c.at, at, motion) {
                     Some((p, g)) if (range_mm - p).abs() <= g => c.count.saturating_add(1),
