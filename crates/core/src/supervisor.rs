@@ -941,9 +941,11 @@ impl<I: Identifier> Supervisor<I> {
             now.saturating_duration_since(t) >= Duration::from_micros(window.as_micros() / 2)
         });
         if let (true, Some(k)) = (due, Checkpoint::of(now, c)) {
-            self.checkpoints.rotate_left(1);
-            if let Some(last) = self.checkpoints.last_mut() {
-                *last = Some(k);
+            // The oldest out, `k` in at the end, shifted by hand:
+            // `rotate_left` links `memmove` (1.6 KB) into the firmware.
+            let mut next = Some(k);
+            for slot in self.checkpoints.iter_mut().rev() {
+                next = core::mem::replace(slot, next);
             }
         }
     }
