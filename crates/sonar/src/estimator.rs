@@ -109,7 +109,7 @@ use crosstrack_hal::orientation::{Echo, Error as _, ErrorKind, OrientationSensor
 
 use crate::angle::{SinCos, Turn};
 use crate::config::{ConfigError, Motion, SonarConfig};
-use crate::num::{bump, signed_secs};
+use crate::num::{bump, secs_within};
 
 /// Whether an orientation is usable, and if not, why.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -854,7 +854,8 @@ impl TwinSonar {
     }
 
     /// `range_mm` of `sensor` at `then` carried to `now` (mm), with the gate
-    /// half-width (mm) for comparing a new range with it.
+    /// half-width (mm) for comparing a new range with it; `None` when `then`
+    /// is more than [`SonarConfig::track_timeout`] before `now`.
     fn predict(
         &self,
         sensor: SonarId,
@@ -865,7 +866,7 @@ impl TwinSonar {
     ) -> Option<(f32, f32)> {
         let cfg = &self.config;
         let m = &cfg.mounting;
-        let tau = signed_secs(now, then);
+        let tau = secs_within(now, then, cfg.track_timeout)?;
         let (phi_now, sc_now) = self.heading_hint(now);
         let turn = m.turn(motion, tau);
         let x_i = self.derived.x_mm(sensor);
@@ -895,15 +896,10 @@ impl TwinSonar {
     /// The outlier gate and the re-lock rule for a range within the
     /// effective range.
     fn gate(&mut self, sensor: SonarId, range_mm: f32, at: Instant, motion: Motion) -> PingStatus {
-        let timeout = self.config.track_timeout;
-        let prediction = self
-            .state(sensor)
-            .track
-            .filter(|t| at.saturating_duration_since(t.at) <= timeout)
-            .and_then(|t| {
-                self.predict(sensor, t.range_mm, t.at, at, motion)
-                    .map(|p| (t, p))
-            });
+        let prediction = self.state(sensor).track.and_then(|t| {
+            self.predict(sensor, t.range_mm, t.at, at, motion)
+                .map(|p| (t, p))
+        });
         let Some((track, (predicted, gate))) = prediction else {
             *self.state_mut(sensor) = SensorState {
                 track: Some(Track {
@@ -932,13 +928,11 @@ impl TwinSonar {
         }
         // An outlier: does it continue a run of mutually consistent ones?
         let count = match self.state(sensor).candidate {
-            Some(c) if at.saturating_duration_since(c.at) <= timeout => {
-                match self.predict(sensor, c.range_mm, c.at, at, motion) {
-                    Some((p, g)) if (range_mm - p).abs() <= g => c.count.saturating_add(1),
-                    _ => 1,
-                }
-            }
-            _ => 1,
+            Some(c) => match self.predict(sensor, c.range_mm, c.at, at, motion) {
+                Some((p, g)) if (range_mm - p).abs() <= g => c.count.saturating_add(1),
+                _ => 1,
+            },
+            None => 1,
         };
         let relock = count >= self.config.relock_after;
         let st = self.state_mut(sensor);
@@ -986,16 +980,15 @@ impl TwinSonar {
         let cfg = self.config;
         let m = cfg.mounting;
         let older = other(newer);
-        let Some(track) = self
-            .state(older)
-            .track
-            .filter(|t| t.at <= at && at.saturating_duration_since(t.at) <= cfg.max_pair_span)
-        else {
+        let Some((track, span)) = self.state(older).track.and_then(|t| {
+            at.checked_duration_since(t.at)
+                .filter(|&span| span <= cfg.max_pair_span)
+                .map(|span| (t, span))
+        }) else {
             bump(&mut self.counters.unpaired);
             self.problem = Some(reason(older, self.state(older).last_rejection));
             return None;
         };
-        let span = at.saturating_duration_since(track.at);
         let tau = span.as_secs_f32();
         let s = m.wall_side.sign();
         let x_old = self.derived.x_mm(older);

@@ -1,13 +1,14 @@
-//! Small numeric helpers: signed time differences, a range check
+//! Small numeric helpers: signed time differences within a limit, a range check
 //! and saturating counters.
 
-use crosstrack_core::time::Instant;
+use crosstrack_core::time::{Duration, Instant};
 
-/// `later − earlier` in seconds, negative when `later` is earlier (s).
-pub(crate) fn signed_secs(later: Instant, earlier: Instant) -> f32 {
+/// `later − earlier` in seconds, negative when `later` is earlier (s), or
+/// `None` when `later` is more than `limit` after `earlier`.
+pub(crate) fn secs_within(later: Instant, earlier: Instant, limit: Duration) -> Option<f32> {
     match later.checked_duration_since(earlier) {
-        Some(d) => d.as_secs_f32(),
-        None => -earlier.saturating_duration_since(later).as_secs_f32(),
+        Some(d) => (d <= limit).then(|| d.as_secs_f32()),
+        None => Some(-earlier.saturating_duration_since(later).as_secs_f32()),
     }
 }
 
@@ -24,15 +25,16 @@ pub(crate) fn bump(c: &mut u32) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crosstrack_core::time::Duration;
 
     #[test]
-    fn signed_secs_both_ways() {
+    fn secs_within_both_ways_and_the_limit() {
         let a = Instant::from_millis(100);
         let b = a.saturating_add(Duration::from_millis(40));
-        assert!((signed_secs(b, a) - 0.04).abs() < 1e-7);
-        assert!((signed_secs(a, b) + 0.04).abs() < 1e-7);
-        assert!(signed_secs(a, a).abs() < f32::EPSILON);
+        let limit = Duration::from_millis(40);
+        assert!((secs_within(b, a, limit).unwrap() - 0.04).abs() < 1e-7);
+        assert!((secs_within(a, b, limit).unwrap() + 0.04).abs() < 1e-7);
+        assert!(secs_within(a, a, Duration::ZERO).unwrap().abs() < f32::EPSILON);
+        assert_eq!(secs_within(b, a, Duration::from_micros(39_999)), None);
     }
 
     #[test]
