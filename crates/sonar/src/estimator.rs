@@ -464,6 +464,8 @@ struct Derived {
     rear_x_mm: f32,
     /// `σ_r²`, mm².
     range_var_mm2: f32,
+    /// `2·σ_r²`, mm²: the variance of the difference of two ranges.
+    range_pair_var_mm2: f32,
 }
 
 impl Derived {
@@ -472,6 +474,7 @@ impl Derived {
             front_x_mm: config.mounting.sensor_x_mm(SonarId::Front),
             rear_x_mm: config.mounting.sensor_x_mm(SonarId::Rear),
             range_var_mm2: config.range_std_mm * config.range_std_mm,
+            range_pair_var_mm2: 2.0 * config.range_std_mm * config.range_std_mm,
         }
     }
 
@@ -873,7 +876,7 @@ impl TwinSonar {
         let travel_mm = motion.speed_mm_s * tau;
         let predicted = m.propagate_to(x_i, range_mm, phi_now, sc_now, &turn, travel_mm)?;
         // |φ| <= 1.4 here (checked by the propagation): cos φ >= 0.17.
-        let var = 2.0 * self.derived.range_var_mm2
+        let var = self.derived.range_pair_var_mm2
             + m.propagation_var_at(
                 x_i,
                 predicted,
