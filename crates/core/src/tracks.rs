@@ -64,15 +64,53 @@ impl Tracks<f32> {
         0.5 * (self.left + self.right)
     }
 
-    /// The larger of `|left|` and `|right|`.
+    /// The larger of `|left|` and `|right|` (a NaN side gives the other,
+    /// as `f32::max` does).
     #[must_use]
     pub fn max_abs(self) -> f32 {
-        libm::fabsf(self.left).max(libm::fabsf(self.right))
+        // `f32::max`'s NaN rule by comparisons: on a Cortex-M4F `max` is a
+        // call of `fmaxf` (about 20 instructions).
+        let (l, r) = (self.left.abs(), self.right.abs());
+        if l > r || r.is_nan() { l } else { r }
     }
 
     /// Both sides multiplied by `k`.
     #[must_use]
     pub fn scale(self, k: f32) -> Self {
         Self::new(self.left * k, self.right * k)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `max_abs` is `|left|.max(|right|)` bit for bit, NaN rule included.
+    #[test]
+    fn max_abs_is_the_max_of_the_magnitudes() {
+        let values = [
+            0.0,
+            -0.0,
+            1.5,
+            -1.5,
+            -2.0,
+            f32::MIN_POSITIVE,
+            1e-45,
+            f32::MAX,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            -f32::NAN,
+        ];
+        for &l in &values {
+            for &r in &values {
+                let expected = l.abs().max(r.abs());
+                let got = Tracks::new(l, r).max_abs();
+                assert!(
+                    got.to_bits() == expected.to_bits() || (got.is_nan() && expected.is_nan()),
+                    "{l} {r}: {got} against {expected}"
+                );
+            }
+        }
     }
 }
