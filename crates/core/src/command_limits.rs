@@ -219,12 +219,19 @@ impl CommandShaper {
         self.check_clock(now)?;
         let max = self.limits.max_speed_mm_s;
         // `limit_ratio` can land an ulp beyond the limit; the clamp only
-        // trims that rounding.
-        let limited = limit_ratio(target, max).0.map(|v| clamp(v, -max, max));
+        // trims that rounding. An unscaled target is within the limit
+        // already, and a scaled one differs from the target (its larger
+        // side ends at most at the limit, below the target's).
+        let (scaled, speed_limited) = limit_ratio(target, max);
+        let limited = if speed_limited {
+            scaled.map(|v| clamp(v, -max, max))
+        } else {
+            target
+        };
         self.target = Some(Target {
             mm_s: limited,
             at: now,
-            speed_limited: limited != target,
+            speed_limited,
         });
         self.clock = Some(now);
         Ok(())
