@@ -88,13 +88,16 @@ impl Duration {
     /// result is the same as `(µs / 10⁶) as f32 + (µs % 10⁶) as f32 · 10⁻⁶`
     /// computed in `u64`, bit for bit (the tests compare them).
     #[must_use]
-    #[inline]
+    #[cfg_attr(target_os = "none", inline)]
     #[allow(clippy::cast_precision_loss)]
     pub fn as_secs_f32(self) -> f32 {
         // Below a second the whole part is 0 and `0.0 + f` is `f`: the
-        // control periods take one conversion and one multiplication, inlined
-        // (the call and the registers the longer spans need cost more than
-        // the conversion itself).
+        // control periods take one conversion and one multiplication. On
+        // bare metal (the Cortex-M4F) that is inlined and the rest is out of
+        // line: the call and the registers the longer spans need cost more
+        // than the conversion. On the host one function is shorter for its
+        // callers (x86-64: the inlined path made the RLS and MRAC updates
+        // 8 and 14 instructions longer).
         match u32::try_from(self.micros) {
             Ok(us) if us < 1_000_000 => us as f32 * 1e-6,
             _ => self.long_as_secs_f32(),
@@ -102,7 +105,8 @@ impl Duration {
     }
 
     /// [`Duration::as_secs_f32`] from a second on (s).
-    #[inline(never)]
+    #[cfg_attr(target_os = "none", inline(never))]
+    #[cfg_attr(not(target_os = "none"), inline(always))]
     #[allow(clippy::cast_precision_loss)]
     fn long_as_secs_f32(self) -> f32 {
         let (whole, frac) = match u32::try_from(self.micros) {
