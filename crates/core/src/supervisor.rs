@@ -956,9 +956,11 @@ impl<I: Identifier> Supervisor<I> {
         }
         let bound = self.identifier.geometry().map(|g| g.c_r_std_bound);
         if let Some(k) = Checkpoint::of(now, c, bound) {
-            self.checkpoints.rotate_left(1);
-            if let Some(last) = self.checkpoints.last_mut() {
-                *last = Some(k);
+            // The oldest out, `k` in at the end, shifted by hand:
+            // `rotate_left` links `memmove` (1.6 KB) into the firmware.
+            let mut next = Some(k);
+            for slot in self.checkpoints.iter_mut().rev() {
+                next = core::mem::replace(slot, next);
             }
         }
     }
