@@ -44,7 +44,11 @@ fn main() -> ExitCode {
             }
         }
     }
-    let rows = match unseen(&base, seeds, &|| {}) {
+    let max_sag_mm: f32 = args.next().and_then(|a| a.parse().ok()).unwrap_or(0.0);
+    if let Some(protocol) = args.next() {
+        base.identify.protocol = protocol;
+    }
+    let rows = match unseen(&base, seeds, max_sag_mm, &|| {}) {
         Ok(rows) => rows,
         Err(e) => {
             eprintln!("unseen: {e}");
@@ -74,6 +78,11 @@ fn main() -> ExitCode {
     println!(
         "identifier `{}`, {seeds} unseen plants, sonar range noise believed {:.3} mm",
         base.identify.identifier, base.controller.sonar_range_std_mm
+    );
+    println!(
+        "protocol `{}`, wall sag up to {max_sag_mm} mm; walls flagged: {}",
+        base.identify.protocol,
+        rows.iter().filter(|r| r.wall_flagged).count()
     );
     println!(
         "identified: {} of {seeds}; converged: {} (at {} s)",

@@ -18,7 +18,7 @@
 pub mod seeded;
 mod unseen;
 
-pub use unseen::{UnseenRow, unseen, unseen_plant};
+pub use unseen::{UnseenRow, unseen, unseen_plant, unseen_plant_by_wall};
 
 use std::string::{String, ToString};
 use std::vec::Vec;

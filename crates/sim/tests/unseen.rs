@@ -1,7 +1,7 @@
 //! Robots the controller was not told about (`experiments::unseen`), on a
 //! few seeds; the 100-seed statistics are the `unseen` example's.
 
-use crosstrack_sim::experiments::{unseen, unseen_plant};
+use crosstrack_sim::experiments::{unseen, unseen_plant, unseen_plant_by_wall};
 use crosstrack_sim::scenario::Scenario;
 
 /// Each seed is a different plant inside the documented ranges, the draw
@@ -23,7 +23,15 @@ fn each_seed_draws_its_own_plant_within_the_ranges() {
         assert!((0.08..=0.15).contains(&p.tau_l_s) && (0.08..=0.15).contains(&p.tau_r_s));
         assert_eq!(s.controller.gauge_mm, None);
         assert_eq!(s.identify.identifier, "joint");
+        assert_eq!(s.sonar.wall_radius_mm, 0.0);
     }
+    // With a sag bound the wall curves, its sag over the outbound span
+    // (20 mm/s for 60 s) within the bound.
+    let curved = unseen_plant_by_wall(&base, 1, 2.0);
+    let r = curved.sonar.wall_radius_mm;
+    let sag = 1200.0_f32.powi(2) / (8.0 * r);
+    assert!(r != 0.0 && sag.abs() <= 2.0, "R {r} mm, sag {sag} mm");
+    assert_eq!(curved.plant, a.plant);
 }
 
 /// On three unseen plants the default (joint) identification converges,
@@ -37,7 +45,7 @@ fn unseen_plants_are_identified_without_bias() {
     let mut base = Scenario::default();
     base.drive.runs = 1;
     base.drive.distance_mm = 1000.0;
-    let rows = unseen(&base, 3, &|| {}).unwrap();
+    let rows = unseen(&base, 3, 0.0, &|| {}).unwrap();
     for r in &rows {
         let (c_r, std) = r.c_r.expect("identified");
         assert!(r.converged_at_s.is_some(), "{r:?}");

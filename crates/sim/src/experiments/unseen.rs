@@ -7,6 +7,10 @@
 //! `τ` uniform in [0.08, 0.15] s; everything else is the base scenario's.
 //! The controller knows what a user knows (the base scenario's defaults:
 //! the nominal radii and gauge, drive gains fitted on an excitation run).
+//! With a sag bound ([`unseen`]'s `max_sag_mm`), each seed's wall is also
+//! curved: a constant curvature whose sag over the identification's
+//! outbound span (`base_mm_s·duration_s`) is uniform in
+//! `[−max_sag_mm, max_sag_mm]`.
 //! Each seed is then driven twice, identically seeded: the base scenario's
 //! hybrid (identification, then the runs with what it stored), and the
 //! same plant driven with the truth (`C_R` at the run speed and the
@@ -42,6 +46,11 @@ pub struct UnseenRow {
     pub gauge_mm: Option<(f64, f64)>,
     /// When the supervisor declared convergence, s.
     pub converged_at_s: Option<f64>,
+    /// The wall's radius, mm (0: straight).
+    pub wall_radius_mm: f64,
+    /// Whether the identification's wall check flagged the wall (nothing
+    /// was then stored).
+    pub wall_flagged: bool,
     /// Largest |contour error| of the hybrid runs, mm.
     pub contour_mm: f64,
     /// Largest |contour error| with the true `C_R` and gauge, mm.
@@ -60,9 +69,18 @@ impl UnseenRow {
     }
 }
 
-/// The base scenario on seed `seed`'s unseen plant (see the module docs).
+/// The base scenario on seed `seed`'s unseen plant by a straight wall (see
+/// the module docs).
 #[must_use]
 pub fn unseen_plant(base: &Scenario, seed: u64) -> Scenario {
+    unseen_plant_by_wall(base, seed, 0.0)
+}
+
+/// [`unseen_plant`] by a wall of constant curvature whose sag over the
+/// identification's outbound span is uniform in `[−max_sag_mm, max_sag_mm]`
+/// (mm; 0: straight).
+#[must_use]
+pub fn unseen_plant_by_wall(base: &Scenario, seed: u64, max_sag_mm: f32) -> Scenario {
     // A stream of its own, so that the plant draw does not share numbers
     // with the simulation's own seeded noise.
     let mut rng = Rng::substream(seed, 0x0055_4e53_4545_4e00);
@@ -79,28 +97,37 @@ pub fn unseen_plant(base: &Scenario, seed: u64) -> Scenario {
     p.k_r = k * rng.uniform_in(0.95, 1.05);
     p.tau_l_s = rng.uniform_in(0.08, 0.15);
     p.tau_r_s = rng.uniform_in(0.08, 0.15);
+    let sag = max_sag_mm * rng.uniform_in(-1.0, 1.0);
+    let span = s.identify.base_mm_s * s.identify.duration_s;
+    // Sag s over a chord c: R = c²/(8s); a sag below a micrometre is straight.
+    s.sonar.wall_radius_mm = if sag.abs() > 1e-3 {
+        span * span / (8.0 * sag)
+    } else {
+        0.0
+    };
     s
 }
 
-/// Both drives of seeds `0..seeds` (in parallel), calling `done` after each
-/// seed.
+/// Both drives of seeds `0..seeds` (in parallel) by walls of sag up to
+/// `max_sag_mm` (mm; 0: straight walls), calling `done` after each seed.
 ///
 /// # Errors
 /// [`RunError`] of the first failed simulation.
 pub fn unseen(
     base: &Scenario,
     seeds: u64,
+    max_sag_mm: f32,
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<UnseenRow>, RunError> {
     over_seeds(seeds, |seed| {
-        let r = unseen_row(base, seed);
+        let r = unseen_row(base, seed, max_sag_mm);
         done();
         r
     })
 }
 
-fn unseen_row(base: &Scenario, seed: u64) -> Result<UnseenRow, RunError> {
-    let hybrid = unseen_plant(base, seed);
+fn unseen_row(base: &Scenario, seed: u64, max_sag_mm: f32) -> Result<UnseenRow, RunError> {
+    let hybrid = unseen_plant_by_wall(base, seed, max_sag_mm);
     let plant = hybrid.plant_config()?;
     let floor = super::floor_scenario(&hybrid)?;
     let m = runner::run_into(&hybrid, &mut Discard)?;
@@ -115,6 +142,8 @@ fn unseen_row(base: &Scenario, seed: u64) -> Result<UnseenRow, RunError> {
         gauge_true_mm: f64::from(plant.encoder_gauge_mm()),
         gauge_mm: m.gauge_identified_mm.zip(m.gauge_identified_std_mm),
         converged_at_s: id.and_then(|i| i.converged_at_s),
+        wall_radius_mm: f64::from(hybrid.sonar.wall_radius_mm),
+        wall_flagged: m.wall_flagged,
         contour_mm: m.summary.max_abs_contour_error_mm,
         contour_floor_mm: f.summary.max_abs_contour_error_mm,
         final_mm: m.summary.max_final_position_error_mm,
