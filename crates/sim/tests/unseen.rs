@@ -23,14 +23,14 @@ fn each_seed_draws_its_own_plant_within_the_ranges() {
         assert!((0.08..=0.15).contains(&p.tau_l_s) && (0.08..=0.15).contains(&p.tau_r_s));
         assert_eq!(s.controller.gauge_mm, None);
         assert_eq!(s.identify.identifier, "joint");
-        assert_eq!(s.sonar.wall_radius_mm, 0.0);
+        assert!(s.sonar.wall_radius_mm.abs() < f32::EPSILON, "a straight wall");
     }
     // With a sag bound the wall curves, its sag over the outbound span
     // (20 mm/s for 60 s) within the bound.
     let curved = unseen_plant_by_wall(&base, 1, 2.0);
     let r = curved.sonar.wall_radius_mm;
     let sag = 1200.0_f32.powi(2) / (8.0 * r);
-    assert!(r != 0.0 && sag.abs() <= 2.0, "R {r} mm, sag {sag} mm");
+    assert!(r.abs() > 0.0 && sag.abs() <= 2.0, "R {r} mm, sag {sag} mm");
     assert_eq!(curved.plant, a.plant);
 }
 
