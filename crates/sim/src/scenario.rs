@@ -495,7 +495,7 @@ pub struct IdentifySection {
     /// most `c_r_tolerance`: an accuracy asked for, the paper's procedure)
     /// or `"settled"` (relative to the identifier's own uncertainty: over
     /// the last 10 s the estimate moved by at most one of its standard
-    /// deviations while its std shrank, and its std is within 1.5 times
+    /// deviations while its model bound shrank, and its std is within 1.5 times
     /// its model bound; `crosstrack_core::supervisor::Convergence`).
     /// Default: `"settled"` for `"joint"`, `"tolerance"` for `"mrac"` and
     /// `"rls"`.

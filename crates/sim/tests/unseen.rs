@@ -23,7 +23,10 @@ fn each_seed_draws_its_own_plant_within_the_ranges() {
         assert!((0.08..=0.15).contains(&p.tau_l_s) && (0.08..=0.15).contains(&p.tau_r_s));
         assert_eq!(s.controller.gauge_mm, None);
         assert_eq!(s.identify.identifier, "joint");
-        assert!(s.sonar.wall_radius_mm.abs() < f32::EPSILON, "a straight wall");
+        assert!(
+            s.sonar.wall_radius_mm.abs() < f32::EPSILON,
+            "a straight wall"
+        );
     }
     // With a sag bound the wall curves, its sag over the outbound span
     // (20 mm/s for 60 s) within the bound.

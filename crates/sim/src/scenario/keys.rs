@@ -595,7 +595,7 @@ pub const KEYS: &[Key] = &[
         "identify.convergence",
         "",
         Range::OneOf(&["settled", "tolerance"]),
-        "How convergence is judged: `\"tolerance\"`: the identifier's `std(C_R)` at most `c_r_tolerance` (an accuracy asked for); `\"settled\"`: relative to the identifier's own uncertainty (over the last 10 s the estimate moved by at most one std while its std shrank, and the std is within 1.5x its model bound). Default `settled` for `joint`, `tolerance` for `mrac` and `rls`.",
+        "How convergence is judged: `\"tolerance\"`: the identifier's `std(C_R)` at most `c_r_tolerance` (an accuracy asked for); `\"settled\"`: relative to the identifier's own uncertainty (over the last 10 s the estimate moved by at most one std while its model bound shrank, and the std is within 1.5x that bound). Default `settled` for `joint`, `tolerance` for `mrac` and `rls`.",
     ),
     key(
         "identify.walk_rad2_per_mm",
