@@ -54,6 +54,7 @@ use crate::identifier::{Estimate, Heading, Identifier, IdentifierInput};
 use crate::num::{non_negative_param, positive_param};
 use crate::orientation_model::{Calibration, OrientationModel};
 use crate::time::{Duration, Instant};
+use crate::track_geometry::GeometryEstimate;
 use crate::tracks::Tracks;
 
 /// A plausible range of `C_R` (dimensionless).
@@ -688,7 +689,7 @@ impl<I: Identifier> Supervisor<I> {
             } else if self.calibration.is_none() {
                 let estimate = self.identifier.estimate();
                 let acceptable = (estimate.updates > 0)
-                    .then(|| self.acceptable(&estimate))
+                    .then(|| self.acceptable(&estimate, self.identifier.geometry().as_ref()))
                     .flatten();
                 if override_convergence {
                     self.calibration = acceptable;
@@ -823,12 +824,18 @@ impl<I: Identifier> Supervisor<I> {
             self.mode,
             Mode::Identifying | Mode::Degraded(DegradedReason::NotConverged)
         );
+        // The joint estimator's geometry is a mixture over its filters:
+        // evaluated once per identification tick, for the calibration, the
+        // consistency test and the checkpoint alike.
+        let geometry = estimate
+            .filter(|_| self.mode != Mode::Fixed)
+            .and_then(|_| self.identifier.geometry());
         let candidate = estimate
             .filter(|_| may_converge)
-            .and_then(|e| self.acceptable(&e));
-        let converged = candidate.filter(|c| self.converged(now, c));
+            .and_then(|e| self.acceptable(&e, geometry.as_ref()));
+        let converged = candidate.filter(|c| self.converged(now, c, geometry.as_ref()));
         if let Some(c) = &candidate {
-            self.checkpoint(now, c);
+            self.checkpoint(now, c, geometry.as_ref());
         }
         match self.mode {
             Mode::Fixed => None,
@@ -859,7 +866,7 @@ impl<I: Identifier> Supervisor<I> {
             }
             Mode::Degraded(_) => None,
             Mode::Converged => {
-                if let Some(c) = estimate.and_then(|e| self.acceptable(&e)) {
+                if let Some(c) = estimate.and_then(|e| self.acceptable(&e, geometry.as_ref())) {
                     self.calibration = Some(c);
                 }
                 let refined = self
@@ -879,9 +886,14 @@ impl<I: Identifier> Supervisor<I> {
     /// The calibration an estimate implies, if it is plausible: from the
     /// identified geometry when the identifier has one (its `C_R` is the
     /// radius ratio whatever the gains in force), else from `B_p` through
-    /// the orientation model and the gains in force.
-    fn acceptable(&self, estimate: &Estimate) -> Option<Calibration> {
-        let c = match self.identifier.geometry() {
+    /// the orientation model and the gains in force. `geometry` is the
+    /// identifier's ([`Identifier::geometry`]), evaluated by the caller.
+    fn acceptable(
+        &self,
+        estimate: &Estimate,
+        geometry: Option<&GeometryEstimate>,
+    ) -> Option<Calibration> {
+        let c = match geometry {
             Some(g) => {
                 let c_l = self.in_force.c_l();
                 Calibration {
@@ -904,8 +916,14 @@ impl<I: Identifier> Supervisor<I> {
         (inside && !estimate.at_bound && !self.wall_flagged()).then_some(c)
     }
 
-    /// Whether the acceptable calibration `c` meets the convergence rule.
-    fn converged(&self, now: Instant, c: &Calibration) -> bool {
+    /// Whether the acceptable calibration `c` meets the convergence rule;
+    /// `geometry` is the identifier's.
+    fn converged(
+        &self,
+        now: Instant,
+        c: &Calibration,
+        geometry: Option<&GeometryEstimate>,
+    ) -> bool {
         let long_enough = self
             .identifying_since
             .is_some_and(|t| now.saturating_duration_since(t) >= self.config.min_identification);
@@ -925,7 +943,6 @@ impl<I: Identifier> Supervisor<I> {
                     sigmas,
                     consistency,
                 } => {
-                    let geometry = self.identifier.geometry();
                     let consistent =
                         geometry.is_none_or(|g| g.c_r_std <= consistency * g.c_r_std_bound);
                     let reference = self
@@ -942,8 +959,9 @@ impl<I: Identifier> Supervisor<I> {
             }
     }
 
-    /// Keeps a checkpoint every half window for [`Convergence::Settled`].
-    fn checkpoint(&mut self, now: Instant, c: &Calibration) {
+    /// Keeps a checkpoint of `c` every half window for
+    /// [`Convergence::Settled`]; `geometry` is the identifier's.
+    fn checkpoint(&mut self, now: Instant, c: &Calibration, geometry: Option<&GeometryEstimate>) {
         let Convergence::Settled { window, .. } = self.config.convergence else {
             return;
         };
@@ -951,11 +969,8 @@ impl<I: Identifier> Supervisor<I> {
         let due = newest.is_none_or(|t| {
             now.saturating_duration_since(t) >= Duration::from_micros(window.as_micros() / 2)
         });
-        if !due {
-            return;
-        }
-        let bound = self.identifier.geometry().map(|g| g.c_r_std_bound);
-        if let Some(k) = Checkpoint::of(now, c, bound) {
+        let point = Checkpoint::of(now, c, geometry.map(|g| g.c_r_std_bound));
+        if let (true, Some(k)) = (due, point) {
             // The oldest out, `k` in at the end, shifted by hand:
             // `rotate_left` links `memmove` (1.6 KB) into the firmware.
             let mut next = Some(k);
