@@ -992,7 +992,7 @@ impl Scenario {
         self.identifier_kind()?;
         self.weave_mm_s()?;
         self.apply_unconverged()?;
-        self.estimator_config(600.0)?;
+        self.estimator_config(self.controller_gauge_mm()?)?;
         self.protocol()?;
         positive("identify.turn_mm_s", self.identify.turn_mm_s)?;
         if let Some(t) = self.identify.wall_tolerance_c_r {
